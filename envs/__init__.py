@@ -1,0 +1,1 @@
+"""Pixel-exact Breakout variations as gymnasium environments, and their vision system."""

@@ -1,0 +1,73 @@
+"""Exceptions shared by every layer, and the exit codes the CLI maps them to (DESIGN §8)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+EXIT_OK = 0
+EXIT_UNREACHABLE = 1
+EXIT_USAGE = 2
+EXIT_INPUT = 3
+EXIT_TIMEOUT = 4
+
+
+class SchemalangError(Exception):
+    """Base class of every error that is the user's to fix; the CLI prints it without a traceback."""
+
+    exit_code = EXIT_INPUT
+
+
+class UsageError(SchemalangError):
+    """A command was called with arguments that cannot work together."""
+
+    exit_code = EXIT_USAGE
+
+
+class InputError(SchemalangError):
+    """An input file or value is unreadable or invalid."""
+
+    exit_code = EXIT_INPUT
+
+
+@dataclass(frozen=True)
+class SourcePosition:
+    """A 1-based line and column in a named source text."""
+
+    line: int
+    column: int
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One problem in a source file, printable as ``path:line:col: message`` plus the line and a caret."""
+
+    path: str
+    line: int
+    column: int
+    message: str
+    source_line: str = ""
+
+    def format(self) -> str:
+        head = f"{self.path}:{self.line}:{self.column}: {self.message}"
+        if not self.source_line:
+            return head
+        caret = " " * (max(self.column, 1) - 1) + "^"
+        return f"{head}\n    {self.source_line}\n    {caret}"
+
+    def to_json(self) -> dict:
+        return {"path": self.path, "line": self.line, "column": self.column, "message": self.message}
+
+
+class SourceError(InputError):
+    """One or more diagnostics about a source file (schema file, scene file)."""
+
+    def __init__(self, diagnostics: list[Diagnostic]):
+        self.diagnostics = list(diagnostics)
+        super().__init__("\n".join(d.format() for d in self.diagnostics))
+
+
+def diagnostic_at(text: str, path: str, line: int, column: int, message: str) -> Diagnostic:
+    """Build a diagnostic, taking the offending source line from ``text``."""
+    lines = text.splitlines()
+    source_line = lines[line - 1] if 1 <= line <= len(lines) else ""
+    return Diagnostic(path, line, column, message, source_line)

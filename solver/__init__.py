@@ -1,0 +1,1 @@
+"""Learning schemas (OR-Tools) and planning over the grounded schema network (SAT)."""
