@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from schemalang.envs import constants as C
 from schemalang.envs.engine import (
     MISC_WALL,
@@ -25,11 +24,23 @@ from schemalang.envs.engine import (
     EngineRules,
     Rect,
 )
+
 from schemalang.errors import InputError
 
 TRACE_FORMAT = "schema-games-trace/1"
-STATE_FIELDS = ("balls", "r", "paddle", "reward", "done", "lives", "n_bricks", "bricks_removed",
-                "bricks_added", "lost", "events")  # fmt: skip
+STATE_FIELDS = (
+    "balls",
+    "r",
+    "paddle",
+    "reward",
+    "done",
+    "lives",
+    "n_bricks",
+    "bricks_removed",
+    "bricks_added",
+    "lost",
+    "events",
+)
 # In a step holding a random draw (ball respawn, target respawn) these depend on the draw.
 RANDOM_FIELDS = ("balls", "bricks_added")
 
@@ -163,9 +174,15 @@ def replay(trace: dict) -> TraceResult:
                 continue
             if name in expected and _normal(expected[name]) != _normal(actual[name]):
                 return TraceResult(
-                    trace["id"], trace["config"], len(steps), False, number, name,
-                    expected[name], actual[name],
-                )  # fmt: skip
+                    trace["id"],
+                    trace["config"],
+                    len(steps),
+                    False,
+                    number,
+                    name,
+                    expected[name],
+                    actual[name],
+                )
     return TraceResult(trace["id"], trace["config"], len(steps), True)
 
 

@@ -1,4 +1,4 @@
-"""Constants of the original schema-games Breakout engine (vicariousinc/schema-games, MIT), as facts.
+"""Constants of the original schema-games Breakout engine (vicariousinc/schema-games, MIT).
 
 Values and their derivations are documented in the project's research notes; the few that we change
 on purpose (Mini's paddle, re-armed speed-ups) are stated where they are used.
@@ -18,7 +18,9 @@ HEIGHT = int(1.25 * WIDTH)  # 117
 PADDLE_SHAPE = (int(WIDTH * 0.25), 4)  # 23 x 4
 PADDLE_SPEED = 2
 PADDLE_SLIP_PROBABILITY = 0.10  # a LEFT/RIGHT moves 1 px instead of 2
-BOUNCE_STOCHASTICITY = 0.25  # chance to resample the velocity inside its quadrant at a wall/brick bounce
+BOUNCE_STOCHASTICITY = (
+    0.25  # chance to resample the velocity inside its quadrant at a wall/brick bounce
+)
 NUM_LIVES = 3
 REWARD_UPON_BALL_LOSS = -1
 BRICK_GAP_BELOW_TOP_WALL = 2
@@ -82,7 +84,9 @@ def _sign(v: int) -> int:
 # Velocities sharing a sign pattern (a quadrant), for the stochastic bounce resampling.
 SAME_QUADRANT = {
     r: {
-        v: tuple(w for w in VELOCITIES[r] if (_sign(w[0]), _sign(w[1])) == (_sign(v[0]), _sign(v[1])))
+        v: tuple(
+            w for w in VELOCITIES[r] if (_sign(w[0]), _sign(w[1])) == (_sign(v[0]), _sign(v[1]))
+        )
         for v in VELOCITIES[r]
     }
     for r in VELOCITIES

@@ -11,22 +11,31 @@ clipped to [-1, 1].
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from schemalang.envs import constants as C
 
 FREE, SIDE_WALL, TOP_WALL, MISC_WALL, BRICK, PADDLE = 0, 1, 2, 3, 4, 5
-WHAT = {SIDE_WALL: "side_wall", TOP_WALL: "top_wall", MISC_WALL: "midwall", BRICK: "brick",
-        PADDLE: "paddle"}  # fmt: skip
+WHAT = {
+    SIDE_WALL: "side_wall",
+    TOP_WALL: "top_wall",
+    MISC_WALL: "midwall",
+    BRICK: "brick",
+    PADDLE: "paddle",
+}
 
 BRICK_KINDS = ("Brick", "AcceleratorBrick", "ResetterBrick")
+
+# Process-wide stamps: a changed layer always gets a stamp never seen before, so caches keyed on
+# them stay valid across resets and across engines.
+_STAMPS = itertools.count(1)
 
 
 @dataclass
 class Brick:
-    """A brick: destroyed by one direct hit (``Brick``, ``AcceleratorBrick``) or never (``ResetterBrick``)."""
+    """A brick; ``ResetterBrick`` is never destroyed, the other kinds by one direct hit."""
 
     x: int
     y: int
@@ -54,10 +63,11 @@ class Rect:
 class Ball:
     """A 1-px ball: position and an index into the velocity table of the current radius."""
 
-    __slots__ = ("vidx", "x", "y")
+    __slots__ = ("serial", "vidx", "x", "y")
 
     def __init__(self, x: int, y: int, vidx: int):
         self.x, self.y, self.vidx = x, y, vidx
+        self.serial = next(_STAMPS)  # identity for trackers: a respawned ball is a new ball
 
     def __repr__(self) -> str:
         return f"Ball({self.x}, {self.y}, vidx={self.vidx})"
@@ -129,7 +139,8 @@ class BreakoutEngine:
         self.done = False
         self.frame = 0
         self.report = StepReport()
-        self.version = 0  # bumped whenever bricks change, so renderers can cache layers
+        self.walls_stamp = next(_STAMPS)  # renewed whenever walls change
+        self.bricks_stamp = next(_STAMPS)  # renewed whenever bricks change
 
     def set_border_walls(self) -> None:
         """Side walls over the full height and the top wall, ``wall_thickness`` px thick."""
@@ -147,6 +158,7 @@ class BreakoutEngine:
                 # the first wall drawn keeps the pixel: side walls own the top corners
                 if self.occ[row + x] == FREE:
                     self.occ[row + x] = code
+        self.walls_stamp = next(_STAMPS)
 
     def add_brick(self, brick: Brick) -> int:
         index = len(self.bricks)
@@ -157,7 +169,7 @@ class BreakoutEngine:
             for x in range(brick.x, brick.x + brick.w):
                 self.occ[y * w + x] = BRICK
                 self.brick_at[y * w + x] = index
-        self.version += 1
+        self.bricks_stamp = next(_STAMPS)
         return index
 
     def remove_brick(self, index: int) -> Brick:
@@ -170,7 +182,7 @@ class BreakoutEngine:
             for x in range(brick.x, brick.x + brick.w):
                 self.occ[y * w + x] = FREE
                 self.brick_at[y * w + x] = -1
-        self.version += 1
+        self.bricks_stamp = next(_STAMPS)
         return brick
 
     def live_bricks(self) -> list[Brick]:
@@ -254,7 +266,7 @@ class BreakoutEngine:
     # ------------------------------------------------------------------- step
     def step(self, action: int) -> tuple[int, bool]:
         """Advance one frame; return the clipped reward and whether the episode is over."""
-        self.report = report = StepReport()
+        self.report = StepReport()
         hits: list[int] = []
         for i, ball in enumerate(self.balls):
             hit = self._move_ball(ball, i)
@@ -322,10 +334,10 @@ class BreakoutEngine:
                 if hit >= 0:
                     b = self.bricks[hit]
                     events.append([i, "brick_hit", b.x, b.y, b.reward, b.kind])
-            if kind != "corner" and self.rules.bounce_stochasticity > 0:
-                if self.rng.random() < self.rules.bounce_stochasticity:
-                    choices = C.SAME_QUADRANT[r][(nvx, nvy)]
-                    nvx, nvy = choices[int(self.rng.integers(len(choices)))]
+            stochasticity = self.rules.bounce_stochasticity
+            if kind != "corner" and stochasticity > 0 and self.rng.random() < stochasticity:
+                choices = C.SAME_QUADRANT[r][(nvx, nvy)]
+                nvx, nvy = choices[int(self.rng.integers(len(choices)))]
         landing = self.code_at(x + nvx, y + nvy)
         if landing:
             if events is not None:

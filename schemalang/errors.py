@@ -12,7 +12,7 @@ EXIT_TIMEOUT = 4
 
 
 class SchemalangError(Exception):
-    """Base class of every error that is the user's to fix; the CLI prints it without a traceback."""
+    """An error that is the user's to fix; the CLI prints it without a traceback."""
 
     exit_code = EXIT_INPUT
 
@@ -39,7 +39,7 @@ class SourcePosition:
 
 @dataclass(frozen=True)
 class Diagnostic:
-    """One problem in a source file, printable as ``path:line:col: message`` plus the line and a caret."""
+    """One problem in a source file: ``path:line:col: message``, then the line and a caret."""
 
     path: str
     line: int
@@ -55,7 +55,12 @@ class Diagnostic:
         return f"{head}\n    {self.source_line}\n    {caret}"
 
     def to_json(self) -> dict:
-        return {"path": self.path, "line": self.line, "column": self.column, "message": self.message}
+        return {
+            "path": self.path,
+            "line": self.line,
+            "column": self.column,
+            "message": self.message,
+        }
 
 
 class SourceError(InputError):

@@ -24,9 +24,9 @@ EPILOG = """exit codes:
 
 
 def _subcommand_modules() -> list:
-    from schemalang.cli import check, conformance, fmt, rollout, scene
+    from schemalang.cli import conformance, rollout, scene
 
-    return [rollout, scene, conformance, check, fmt]
+    return [rollout, scene, conformance]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,9 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"schemalang {__version__}")
-    parser.add_argument(
-        "--debug", action="store_true", help="show the full traceback of an error"
-    )
+    parser.add_argument("--debug", action="store_true", help="show the full traceback of an error")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for module in _subcommand_modules():
         module.register(subparsers)

@@ -1,0 +1,1 @@
+"""The Breakout variations, one family per module."""

@@ -1,0 +1,43 @@
+"""Small helpers shared by the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def emit_json(obj: object) -> None:
+    """One JSON object on stdout."""
+    json.dump(obj, sys.stdout, indent=2, sort_keys=False)
+    sys.stdout.write("\n")
+
+
+def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+    from schemalang.envs.registration import BY_SHORT
+
+    parser.add_argument("env", metavar="ENV", help=f"variation: {', '.join(BY_SHORT)} (or an id)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episode(s) (default 0)")
+    parser.add_argument(
+        "--deterministic", action="store_true", help="no paddle slip, no bounce resampling"
+    )
+    parser.add_argument(
+        "--policy",
+        default="track",
+        choices=["random", "track"],
+        help="action policy (default track)",
+    )
+
+
+def nonnegative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value

@@ -1,0 +1,82 @@
+"""The built wheel holds the whole namespace and the grammar (packaging cannot silently break)."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def installed_wheel(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-w",
+            str(out),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    wheels = list(out.glob("schemalang-*.whl"))
+    assert len(wheels) == 1
+    target = tmp_path_factory.mktemp("site")
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--target",
+            str(target),
+            str(wheels[0]),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
+    return target
+
+
+def _python(site: Path, code: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(site))
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=cwd, timeout=120
+    )
+
+
+def test_wheel_has_namespace_and_grammar(installed_wheel, tmp_path):
+    code = (
+        "import schemalang, schemalang.solver, schemalang.envs\n"
+        "from schemalang.grammar import grammar_text\n"
+        f"assert schemalang.__file__.startswith({str(installed_wheel)!r}), schemalang.__file__\n"
+        "assert 'start' in grammar_text()\n"
+        "import gymnasium as gym\n"
+        "assert 'SchemaBreakout/Standard-v0' in gym.registry\n"
+    )
+    result = _python(installed_wheel, code, tmp_path)
+    assert result.returncode == 0, result.stderr
+
+
+def test_wheel_runs_the_cli(installed_wheel, tmp_path):
+    result = _python(
+        installed_wheel,
+        "from schemalang.cli import main; raise SystemExit(main(['--version']))",
+        tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("schemalang ")
