@@ -76,3 +76,11 @@ def diagnostic_at(text: str, path: str, line: int, column: int, message: str) ->
     lines = text.splitlines()
     source_line = lines[line - 1] if 1 <= line <= len(lines) else ""
     return Diagnostic(path, line, column, message, source_line)
+
+
+class SchemaSyntaxError(SourceError):
+    """A schema file does not follow the grammar."""
+
+
+class SchemaSemanticError(SourceError):
+    """A schema file parses but means nothing (unknown names, duplicates, ...)."""

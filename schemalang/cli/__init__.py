@@ -24,9 +24,9 @@ EPILOG = """exit codes:
 
 
 def _subcommand_modules() -> list:
-    from schemalang.cli import conformance, rollout, scene
+    from schemalang.cli import check, conformance, fmt, rollout, scene
 
-    return [rollout, scene, conformance]
+    return [rollout, scene, conformance, check, fmt]
 
 
 def build_parser() -> argparse.ArgumentParser:
