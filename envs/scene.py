@@ -30,7 +30,7 @@ from pathlib import Path
 from schemalang.envs import constants as C
 from schemalang.envs.engine import MISC_WALL, Ball, BreakoutEngine, Brick, Rect
 
-from schemalang.errors import Diagnostic, SourceError, diagnostic_at
+from schemalang.errors import Diagnostic, SourceError, diagnostic_at, source_lines
 
 KINDS = {"brick": "Brick", "accelerator": "AcceleratorBrick", "resetter": "ResetterBrick"}
 KIND_NAMES = {v: k for k, v in KINDS.items()}
@@ -152,7 +152,7 @@ def parse_scene(text: str, path: str = "<scene>") -> Scene:
     singles: dict[str, tuple[_Line, object]] = {}
     lists: dict[str, list[tuple[_Line, object]]] = {k: [] for k in LIST_KEYS}
     comment: list[str] = []
-    for number, raw in enumerate(text.splitlines(), start=1):
+    for number, raw in enumerate(source_lines(text), start=1):
         body = raw.split("#", 1)[0]
         if not body.strip():
             if raw.strip().startswith("#") and not singles and not any(lists.values()):
@@ -185,7 +185,7 @@ def parse_scene(text: str, path: str = "<scene>") -> Scene:
             lists[key].append((line, value))
     for key in REQUIRED:
         if key not in singles:
-            error(max(1, len(text.splitlines())), 1, f"missing field {key!r}")
+            error(max(1, len(text.rstrip("\n").split("\n"))), 1, f"missing field {key!r}")
     if diagnostics:
         raise SourceError(diagnostics)
     width, height = singles["screen"][1]

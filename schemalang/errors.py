@@ -71,9 +71,18 @@ class SourceError(InputError):
         super().__init__("\n".join(d.format() for d in self.diagnostics))
 
 
+def source_lines(text: str) -> list[str]:
+    """The lines of a source as parsers number them: split at newlines only.
+
+    (``str.splitlines`` also splits at form feeds and other separators, which would shift the
+    line numbers of every diagnostic after one.)
+    """
+    return [line.removesuffix("\r") for line in text.split("\n")]
+
+
 def diagnostic_at(text: str, path: str, line: int, column: int, message: str) -> Diagnostic:
     """Build a diagnostic, taking the offending source line from ``text``."""
-    lines = text.splitlines()
+    lines = source_lines(text)
     source_line = lines[line - 1] if 1 <= line <= len(lines) else ""
     return Diagnostic(path, line, column, message, source_line)
 

@@ -14,7 +14,7 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from schemalang import nodes as N
-from schemalang.errors import Diagnostic, SchemaSyntaxError, diagnostic_at
+from schemalang.errors import Diagnostic, SchemaSyntaxError, diagnostic_at, source_lines
 from schemalang.grammar import grammar_text
 
 KEYWORDS = ("attribute", "action", "reward", "outside", "radius", "schema")
@@ -223,7 +223,7 @@ def _or_list(words: list[str]) -> str:
 def _error_position(error: UnexpectedInput, text: str) -> tuple[int, int]:
     line, column = getattr(error, "line", -1), getattr(error, "column", -1)
     if (isinstance(error, UnexpectedToken) and error.token.type == "$END") or line in (-1, None):
-        lines = text.splitlines() or [""]
+        lines = source_lines(text)
         # point just after the last non-blank character
         for number in range(len(lines), 0, -1):
             stripped = lines[number - 1].split("#", 1)[0].rstrip()
@@ -262,7 +262,8 @@ def parse(text: str, path: str | None = None, check: bool = True) -> N.Program:
 
 
 def _all_syntax_errors(text: str, path: str) -> list[Diagnostic]:
-    lines = text.splitlines(keepends=True)
+    lines = [line + "\n" for line in text.split("\n")]
+    lines[-1] = lines[-1][:-1]
     starts = [i for i, line in enumerate(lines) if _ITEM_START.match(line)]
     if not starts or starts[0] != 0:
         starts = [0, *starts]
@@ -290,7 +291,7 @@ def _all_syntax_errors(text: str, path: str) -> list[Diagnostic]:
 def _attach_comments(items: list, comments: list[Token], text: str) -> N.Program:
     if not comments:
         return N.Program(tuple(items))
-    lines = text.splitlines()
+    lines = source_lines(text)
     leading: dict[int, list[str]] = {}
     trailing: dict[int, str] = {}
     program_trailing: list[str] = []
