@@ -33,7 +33,7 @@ BRICK_KINDS = ("Brick", "AcceleratorBrick", "ResetterBrick")
 _STAMPS = itertools.count(1)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Brick:
     """A brick; ``ResetterBrick`` is never destroyed, the other kinds by one direct hit."""
 

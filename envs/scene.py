@@ -60,17 +60,6 @@ class SceneBall:
 
 
 @dataclass(frozen=True)
-class SceneBrick:
-    x: int
-    y: int
-    w: int
-    h: int
-    color: tuple[int, int, int]
-    reward: int = 1
-    kind: str = "Brick"
-
-
-@dataclass(frozen=True)
 class Scene:
     """A complete game state; ``to_text``/``parse_scene`` round-trip it exactly."""
 
@@ -85,7 +74,7 @@ class Scene:
     accelerator_triggers: int = 1
     speedups: tuple[int, ...] = C.SPEEDUP_AT_BRICKS
     balls: tuple[SceneBall, ...] = ()
-    bricks: tuple[SceneBrick, ...] = ()
+    bricks: tuple[Brick, ...] = ()
     walls: tuple[tuple[int, int, int, int], ...] = ()
     target: tuple[int, int, int, int] | None = None
     comment: str = field(default="", compare=False)
@@ -307,7 +296,7 @@ def _parse_color(text: str, col: int) -> tuple[int, int, int]:
     raise _FieldError(f"color: expected a palette name ({names}) or r,g,b, got {text!r}", col)
 
 
-def _parse_brick(line: _Line) -> SceneBrick:
+def _parse_brick(line: _Line) -> Brick:
     values = _keyed(("x", "y", "w", "h", "color"), {"reward": ("+1", 0), "kind": ("brick", 0)})(
         line
     )
@@ -319,7 +308,7 @@ def _parse_brick(line: _Line) -> SceneBrick:
         raise _FieldError(
             f"brick kind: expected one of {', '.join(KINDS)}, got {kind_text!r}", kind_col or None
         )
-    return SceneBrick(x, y, w, h, color, reward, KINDS[kind_text])
+    return Brick(x, y, w, h, color, reward, KINDS[kind_text])
 
 
 def _parse_variant(line: _Line) -> str:
@@ -435,10 +424,7 @@ def scene_from_engine(
         balls=tuple(
             SceneBall(b.x, b.y, *table[b.vidx], s) for b, s in zip(engine.balls, seen, strict=True)
         ),
-        bricks=tuple(
-            SceneBrick(b.x, b.y, b.w, b.h, tuple(b.color), b.reward, b.kind)
-            for b in engine.live_bricks()
-        ),
+        bricks=tuple(engine.live_bricks()),
         walls=tuple((r.x, r.y, r.w, r.h) for r in engine.misc),
         target=(*engine.target_pos, *engine.rules.target_block) if engine.target_pos else None,
         comment=comment,
@@ -465,8 +451,8 @@ def apply_scene(engine: BreakoutEngine, scene: Scene) -> None:
     engine.set_border_walls()
     for x, y, w, h in scene.walls:
         engine.add_wall(Rect(x, y, w, h), MISC_WALL)
-    for b in scene.bricks:
-        engine.add_brick(Brick(b.x, b.y, b.w, b.h, tuple(b.color), b.reward, b.kind))
+    for brick in scene.bricks:
+        engine.add_brick(brick)
     if scene.target:
         engine.target_pos = scene.target[:2]
     engine.radius = scene.radius
