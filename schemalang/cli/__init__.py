@@ -7,6 +7,7 @@ Each subcommand lives in its own module exposing ``register(subparsers)``; the m
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from collections.abc import Sequence
@@ -24,9 +25,9 @@ EPILOG = """exit codes:
 
 
 def _subcommand_modules() -> list:
-    from schemalang.cli import check, conformance, fmt, rollout, scene
+    from schemalang.cli import check, conformance, fmt, learn, rollout, scene, score
 
-    return [rollout, scene, conformance, check, fmt]
+    return [rollout, scene, conformance, check, fmt, learn, score]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -64,6 +65,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"schemalang: error: {error}", file=sys.stderr)
         return EXIT_INPUT
+    except BrokenPipeError:
+        # the reader went away (e.g. `| head`): not an error of ours or the user's
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (silence the flush at exit)
+        return 0
     except KeyboardInterrupt:
         print("schemalang: interrupted", file=sys.stderr)
         return 130

@@ -1,0 +1,196 @@
+"""``learn`` end to end: collect rows, learn every target (in parallel), checkpoint, write.
+
+A checkpoint folder ``MODEL.ckpt`` beside the output holds the rows and every finished target;
+``resume=True`` continues from it (a killed run redoes neither), and it is removed once the model
+file has been written (atomically).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import shutil
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from schemalang import nodes as N
+from schemalang.agent.collect import ACTIONS, OUTSIDE, REWARDS, collect_rows, vocabulary_of
+from schemalang.errors import InputError
+from schemalang.fileio import atomic_write_bytes, atomic_write_text
+from schemalang.parser import parse
+from schemalang.printer import dumps, schema_lines
+from schemalang.solver.learn import LearnConfig, Learner, program_header
+from schemalang.solver.rows import Dataset, Window
+
+
+@dataclass(frozen=True)
+class LearnJob:
+    env: str
+    frames: int
+    seed: int
+    policy: str = "track"
+    deterministic: bool = False
+    radius: int = 4
+    arm_x: int = 24
+    arm_y: int = 0
+    budget: int = 2000
+
+
+def checkpoint_dir(output: Path) -> Path:
+    return output.with_name(output.name + ".ckpt")
+
+
+def _save_dataset(ds: Dataset, path: Path) -> None:
+    import io
+
+    lengths = np.array([len(b) for b in ds.bags], dtype=np.int64)
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer,
+        windows=ds.windows,
+        actions=ds.actions,
+        outcome_row=ds.outcome_row,
+        outcome_type=ds.outcome_type,
+        outcome_count=ds.outcome_count,
+        type_attrs=ds.type_attrs,
+        window=np.array([ds.window.radius, ds.window.arm_x, ds.window.arm_y]),
+        bag_rows=np.concatenate(ds.bags) if ds.bags else np.zeros(0, np.int64),
+        bag_lengths=lengths,
+        step_rewards=ds.step_rewards,
+        counts=np.array([ds.transitions, ds.occurrences, ds.excluded_steps]),
+    )
+    atomic_write_bytes(path, buffer.getvalue())
+
+
+def _load_dataset(path: Path) -> Dataset:
+    with np.load(path) as data:
+        split = np.cumsum(data["bag_lengths"])[:-1]
+        transitions, occurrences, excluded = (int(x) for x in data["counts"])
+        return Dataset(
+            windows=data["windows"],
+            actions=data["actions"],
+            outcome_row=data["outcome_row"],
+            outcome_type=data["outcome_type"],
+            outcome_count=data["outcome_count"],
+            type_attrs=data["type_attrs"],
+            window=Window(*(int(x) for x in data["window"])),
+            bags=list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else [],
+            step_rewards=data["step_rewards"],
+            transitions=transitions,
+            occurrences=occurrences,
+            excluded_steps=excluded,
+        )
+
+
+_LEARNER: Learner | None = None  # inherited by forked workers
+
+
+def _learn_unit(unit: tuple[str, object]) -> tuple[list[str], list[dict]]:
+    kind, what = unit
+    results = (
+        _LEARNER.learn_attribute(what) if kind == "attribute" else [_LEARNER.learn_reward(what)]
+    )
+    texts = ["\n".join(schema_lines(s)) for r in results for s in r.schemas]
+    return texts, [r.summary() for r in results]
+
+
+def run_learn(
+    job: LearnJob,
+    output: Path,
+    resume: bool = False,
+    workers: int = 0,
+    log: Callable[[str, int, int | None], None] | None = None,
+) -> dict:
+    """Learn a model for ``job`` into ``output`` with ``workers`` processes (0: one per core);
+    returns a report (rows, targets, schemas). The result does not depend on ``workers``."""
+    global _LEARNER
+    ckpt = checkpoint_dir(output)
+    meta_path, rows_path, done_path = ckpt / "job.json", ckpt / "rows.npz", ckpt / "targets.json"
+    if resume and ckpt.exists():
+        if not meta_path.exists() or json.loads(meta_path.read_text()) != asdict(job):
+            raise InputError(
+                f"{ckpt}: checkpoint belongs to a different job; remove it or drop --resume"
+            )
+    elif ckpt.exists():
+        shutil.rmtree(ckpt)
+    ckpt.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(meta_path, json.dumps(asdict(job), indent=1))
+    vocabulary = vocabulary_of(job.env)
+    if rows_path.exists():
+        dataset = _load_dataset(rows_path)
+    else:
+
+        def collected(done: int) -> None:
+            if log:
+                log("collect", done, job.frames)
+
+        window = Window(job.radius, job.arm_x, job.arm_y)
+        dataset = collect_rows(
+            job.env, job.frames, job.seed, job.policy, job.deterministic, window, progress=collected
+        )
+        _save_dataset(dataset, rows_path)
+    finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
+    learner = Learner(dataset, vocabulary, ACTIONS, LearnConfig(budget=job.budget))
+    units = [("attribute", a) for a in learner.changing_attributes()]
+    units += [("reward", name) for name in REWARDS]
+    names = [vocabulary[w] if k == "attribute" else f"reward {w}" for k, w in units]
+    todo = [u for u, n in zip(units, names, strict=True) if n not in finished]
+    _LEARNER = learner
+    workers = workers or os.cpu_count() or 1
+    done_count = len(units) - len(todo)
+    if log:
+        log("learn", done_count, len(units))
+
+    def record(name: str, texts: list[str], summaries: list[dict]) -> None:
+        nonlocal done_count
+        finished[name] = {"schemas": texts, "reports": summaries}
+        atomic_write_text(done_path, json.dumps(finished))
+        done_count += 1
+        if log:
+            log("learn", done_count, len(units))
+
+    todo_names = [n for u, n in zip(units, names, strict=True) if n not in finished]
+    if workers > 1 and len(todo) > 1:
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            for name, (texts, summaries) in zip(
+                todo_names, pool.map(_learn_unit, todo), strict=True
+            ):
+                record(name, texts, summaries)
+    else:
+        for name, unit in zip(todo_names, todo, strict=True):
+            record(name, *_learn_unit(unit))
+    _LEARNER = None
+    schemas: list[N.Schema] = []
+    for name in names:
+        text = "\n".join(finished[name]["schemas"])
+        schemas += parse(text, check=False).schemas if text else []
+    header = program_header(vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach)
+    mode = "deterministic" if job.deterministic else "stochastic"
+    comment = (
+        f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
+        f"policy, seed {job.seed}); window radius {job.radius}, arms {job.arm_x}x{job.arm_y}."
+    )
+    program = N.Program(header + tuple(schemas), header=(comment,))
+    atomic_write_text(output, dumps(program))
+    shutil.rmtree(ckpt, ignore_errors=True)
+    reports = [r for name in names for r in finished[name]["reports"]]
+    return {
+        "output": str(output),
+        "frames": dataset.transitions + dataset.excluded_steps,
+        "rows": dataset.n_rows,
+        "row_occurrences": dataset.occurrences,
+        "excluded_unpredictable_steps": dataset.excluded_steps,
+        "cell_types": len(dataset.type_attrs),
+        "targets": len(reports),
+        "schemas": len(schemas),
+        "contradictory_rows": {
+            r["target"]: r["contradictory_rows"] for r in reports if r["contradictory_rows"]
+        },
+        "unexplained": {r["target"]: r["unexplained"] for r in reports if r["unexplained"]},
+    }

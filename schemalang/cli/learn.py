@@ -1,0 +1,81 @@
+"""``schemalang learn``: learn a schema model from frames of a variation."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from schemalang.cli.common import add_env_arguments, emit_json, nonnegative_int, positive_int
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "learn",
+        help="learn schemas from frames of a variation (OR-Tools LP), write a .schema file",
+        description="Collect frames with a policy, learn every attribute's and reward's schemas "
+        "with the paper's greedy LP algorithm (zero false positives on the training rows), and "
+        "write the model atomically. A checkpoint MODEL.ckpt/ lets --resume continue a killed run.",
+    )
+    add_env_arguments(parser)
+    parser.add_argument("--frames", type=positive_int, default=20000, help="frames (default 20000)")
+    parser.add_argument("-o", "--output", required=True, metavar="MODEL.schema")
+    parser.add_argument("--resume", action="store_true", help="continue from MODEL.ckpt/")
+    parser.add_argument(
+        "--radius", type=nonnegative_int, default=4, help="square neighbourhood radius (default 4)"
+    )
+    parser.add_argument(
+        "--arm-x",
+        type=nonnegative_int,
+        default=24,
+        help="reach along the target's row (default 24: a paddle sees the wall)",
+    )
+    parser.add_argument("--arm-y", type=nonnegative_int, default=0, help="reach along its column")
+    parser.add_argument(
+        "--budget", type=positive_int, default=2000, help="schemas per target, at most"
+    )
+    parser.add_argument(
+        "--workers", type=nonnegative_int, default=0, help="processes (0: one per core)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the report as JSON")
+    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from schemalang.agent.training import LearnJob, run_learn
+    from schemalang.envs import resolve
+    from schemalang.progress import Progress
+
+    variant = resolve(args.env)
+    job = LearnJob(
+        variant.short,
+        args.frames,
+        args.seed,
+        args.policy,
+        args.deterministic,
+        args.radius,
+        args.arm_x,
+        args.arm_y,
+        args.budget,
+    )
+    bars: dict[str, Progress] = {}
+
+    def log(phase: str, done: int, total: int | None) -> None:
+        if phase not in bars:
+            for other in bars.values():
+                other.close()
+            bars[phase] = Progress(phase, total, enabled=not args.quiet)
+        bars[phase].update(done, "frames" if phase == "collect" else "targets")
+
+    report = run_learn(job, Path(args.output), args.resume, args.workers, log)
+    if bars:
+        list(bars.values())[-1].close()
+    if args.json:
+        emit_json(report)
+    else:
+        print(
+            f"{report['output']}: {report['schemas']} schemas for {report['targets']} targets "
+            f"from {report['rows']} distinct rows ({report['frames']} frames, "
+            f"{report['excluded_unpredictable_steps']} unpredictable steps left out)"
+        )
+    return 0

@@ -1,0 +1,98 @@
+"""Binary features of training rows, as the greedy learner sees them.
+
+A feature is either "attribute a at window cell k" (id ``k * A + a``) or "the action is j"
+(id ``K * A + j``). Rows are never expanded to full feature vectors: the learner asks for the
+values of a few features on a few rows at a time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class WindowFeatures:
+    """Features of rows stored as windows of cell types (see :mod:`schemalang.solver.rows`)."""
+
+    def __init__(
+        self, windows: np.ndarray, actions: np.ndarray, type_attrs: np.ndarray, n_actions: int
+    ):
+        self.windows = windows
+        self.actions = actions
+        self.type_attrs = type_attrs
+        self.n_rows, self.window_size = windows.shape
+        self.n_attributes = type_attrs.shape[1]
+        self.n_actions = n_actions
+        self.n_cell_features = self.window_size * self.n_attributes
+        self.n_features = self.n_cell_features + n_actions
+        self._totals: np.ndarray | None = None
+
+    def split(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(window cell, attribute) of cell features."""
+        return np.divmod(features, self.n_attributes)
+
+    def is_action(self, features: np.ndarray) -> np.ndarray:
+        return features >= self.n_cell_features
+
+    def active(self, row: int) -> np.ndarray:
+        """Sorted ids of the features that hold in one row."""
+        k, a = np.nonzero(self.type_attrs[self.windows[row]])
+        cell = k * self.n_attributes + a
+        return np.append(cell, self.n_cell_features + self.actions[row]).astype(np.int64)
+
+    def values(self, rows: np.ndarray, features: np.ndarray) -> np.ndarray:
+        """bool (len(rows), len(features))."""
+        rows = np.asarray(rows, dtype=np.int64)
+        features = np.asarray(features, dtype=np.int64)
+        out = np.zeros((len(rows), len(features)), dtype=bool)
+        action = self.is_action(features)
+        if (~action).any():
+            k, a = self.split(features[~action])
+            out[:, ~action] = self.type_attrs[self.windows[rows][:, k], a]
+        if action.any():
+            out[:, action] = self.actions[rows][:, None] == (
+                features[action] - self.n_cell_features
+            )
+        return out
+
+    def rows_with(self, feature: int, among: np.ndarray | None = None) -> np.ndarray:
+        """Rows (optionally among a subset) where ``feature`` holds."""
+        rows = np.arange(self.n_rows) if among is None else np.asarray(among, dtype=np.int64)
+        if feature >= self.n_cell_features:
+            return rows[self.actions[rows] == feature - self.n_cell_features]
+        k, a = divmod(int(feature), self.n_attributes)
+        return rows[self.type_attrs[self.windows[rows, k], a]]
+
+    def totals(self) -> np.ndarray:
+        """How many rows have each feature (for choosing rare anchors)."""
+        if self._totals is None:
+            n_types = self.type_attrs.shape[0]
+            hist = np.zeros((self.window_size, n_types), dtype=np.int64)
+            for k in range(self.window_size):
+                hist[k] = np.bincount(self.windows[:, k], minlength=n_types)
+            cells = (hist @ self.type_attrs.astype(np.int64)).ravel()
+            acts = np.bincount(self.actions, minlength=self.n_actions)
+            self._totals = np.concatenate([cells, acts])
+        return self._totals
+
+
+class DenseFeatures:
+    """Features given as an explicit bool matrix (tests, small synthetic problems)."""
+
+    def __init__(self, matrix: np.ndarray):
+        self.matrix = np.asarray(matrix, dtype=bool)
+        self.n_rows, self.n_features = self.matrix.shape
+
+    def active(self, row: int) -> np.ndarray:
+        return np.flatnonzero(self.matrix[row])
+
+    def values(self, rows: np.ndarray, features: np.ndarray) -> np.ndarray:
+        return self.matrix[
+            np.ix_(np.asarray(rows, dtype=np.int64), np.asarray(features, dtype=np.int64))
+        ]
+
+    def rows_with(self, feature: int, among: np.ndarray | None = None) -> np.ndarray:
+        rows = np.arange(self.n_rows) if among is None else np.asarray(among, dtype=np.int64)
+        return rows[self.matrix[rows, feature]]
+
+    def totals(self) -> np.ndarray:
+        return self.matrix.sum(axis=0)

@@ -1,0 +1,246 @@
+"""The paper's greedy schema learning (Algorithm 1): one conjunction at a time, by LP relaxations.
+
+Each step takes an unexplained positive (the seed) and finds a conjunction of features that holds
+on the seed, holds on no negative row (zero false positives), and holds on as many other positives
+as possible:
+
+1. LP over the seed's active features only (the seed's equality constraint forces every other
+   weight to 0); negatives enter lazily (row generation) with GLOP.
+2. Simplification LP: as few features as possible while keeping every positive that step 1 solved.
+3. Binarisation: the LP is usually integral; when it is not, CP-SAT solves the 0/1 version on the
+   LP's support, seeded with the rounded LP and limited in deterministic time.
+
+One refinement keeps it fast on hundreds of thousands of rows: every conjunction contains an
+*anchor*, the seed feature that best trades positives covered against rows that have it, so only
+the negatives that have the anchor can ever be false positives and only those are looked at.
+
+Positives come in bags (multiple-instance learning, for rewards): a bag is explained once any of
+its rows is. A plain target gives every positive row its own bag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from ortools.math_opt import model_pb2
+from ortools.math_opt.python import mathopt
+from ortools.sat.python import cp_model
+
+EPS = 1e-7
+FIRST_NEGATIVES = 200
+ADD_PER_ROUND = 500
+
+
+@dataclass(frozen=True)
+class Conjunction:
+    """A learned body: feature ids, and the weight of the positives it explained when learned."""
+
+    features: tuple[int, ...]
+    support: float
+
+
+@dataclass
+class GreedyStats:
+    seeds: int = 0
+    unlearnable_seeds: int = 0
+    unexplained_bags: int = 0
+    lp_solves: int = 0
+    cp_sat_solves: int = 0
+    extras: dict = field(default_factory=dict)
+
+
+def unique_rows(matrix: np.ndarray) -> np.ndarray:
+    """The distinct rows of a bool matrix (in a deterministic order), fast."""
+    if len(matrix) <= 1:
+        return matrix
+    packed = np.ascontiguousarray(np.packbits(matrix, axis=1))
+    keys = packed.view(np.dtype((np.void, packed.shape[1]))).ravel()
+    _, first = np.unique(keys, return_index=True)
+    return matrix[np.sort(first)]
+
+
+def holds(features, rows: np.ndarray, body: tuple[int, ...]) -> np.ndarray:
+    """Which rows a conjunction holds on."""
+    if len(rows) == 0:
+        return np.zeros(0, dtype=bool)
+    return features.values(rows, np.array(body, dtype=np.int64)).all(axis=1)
+
+
+def learn_conjunctions(
+    features,
+    bags: list[np.ndarray],
+    bag_weights: np.ndarray,
+    negatives: np.ndarray,
+    budget: int = 1000,
+    cp_sat_time: float = 2.0,
+    feature_cost: np.ndarray | None = None,
+    seed_priority: np.ndarray | None = None,
+) -> tuple[list[Conjunction], GreedyStats]:
+    """Greedy cover of the bags by zero-false-positive conjunctions, at most ``budget`` of them.
+
+    ``feature_cost`` (per feature, default 1) weighs the simplification step, so that among
+    equally good schemas the cheaper features win (the learner uses it to prefer nearby cells).
+    ``seed_priority`` (per row, lower first) orders the seeds tried inside a bag.
+    """
+    stats = GreedyStats()
+    negative = np.zeros(features.n_rows, dtype=bool)
+    negative[np.asarray(negatives, dtype=np.int64)] = True
+    bags = [np.unique(np.asarray(b, dtype=np.int64)) for b in bags]
+    # a row that is also a negative can never be explained by a zero-false-positive schema
+    bags = [b[~negative[b]] for b in bags]
+    open_bags = [i for i, b in enumerate(bags) if len(b)]
+    stats.unexplained_bags += len(bags) - len(open_bags)
+    bag_weights = np.asarray(bag_weights, dtype=np.float64)
+    # heaviest bags first, then by first row: deterministic
+    open_bags.sort(key=lambda i: (-bag_weights[i], int(bags[i][0])))
+    learned: list[Conjunction] = []
+    while open_bags and len(learned) < budget:
+        rows = np.concatenate([bags[i] for i in open_bags])
+        owner = np.concatenate([np.full(len(bags[i]), i) for i in open_bags])
+        weights = np.concatenate(
+            [np.full(len(bags[i]), bag_weights[i] / len(bags[i])) for i in open_bags]
+        )
+        first = open_bags[0]
+        body = None
+        seeds = bags[first]
+        if seed_priority is not None:
+            seeds = seeds[np.argsort(seed_priority[seeds], kind="stable")]
+        for seed in seeds:
+            stats.seeds += 1
+            body = _fit(
+                features, int(seed), rows, weights, negative, stats, cp_sat_time, feature_cost
+            )
+            if body is not None:
+                break
+            stats.unlearnable_seeds += 1
+        if body is None:
+            open_bags.pop(0)
+            stats.unexplained_bags += 1
+            continue
+        covered_rows = holds(features, rows, body)
+        covered = set(owner[covered_rows].tolist())
+        support = float(sum(bag_weights[i] for i in covered))
+        learned.append(Conjunction(body, support))
+        open_bags = [i for i in open_bags if i not in covered]
+    return learned, stats
+
+
+def _fit(features, seed, rows, weights, negative, stats, cp_sat_time, feature_cost):
+    active = features.active(seed)
+    cost = np.ones(len(active)) if feature_cost is None else feature_cost[active]
+    present = features.values(rows, active)  # positives x seed features
+    coverage = weights @ present
+    totals = features.totals()[active].astype(np.float64)
+    anchor_at = int(np.argmax(coverage / (totals + 1.0)))
+    anchor = int(active[anchor_at])
+    near = features.rows_with(anchor, among=np.flatnonzero(negative))
+    missing_n = ~features.values(near, active)
+    if len(near) and (~missing_n.any(axis=1)).any():
+        return None  # a negative has every feature of the seed: nothing separates them
+    with_anchor = present[:, anchor_at]
+    missing_p = ~present[with_anchor]
+    weights_p = weights[with_anchor]
+    fixed = np.zeros(len(active), dtype=bool)
+    fixed[anchor_at] = True
+    # 1. find the cluster of positives one relaxed schema can solve
+    w = _lp(weights_p @ missing_p, missing_n, fixed, stats)
+    solved = missing_p @ w < EPS
+    # 2. simplify: as few features as possible, on features every solved positive has
+    keep = ~missing_p[solved].any(axis=0) if solved.any() else np.ones(len(active), dtype=bool)
+    keep[anchor_at] = True
+    sub = np.flatnonzero(keep)
+    w_sub = _lp(cost[sub], missing_n[:, sub], fixed[sub], stats)
+    support = sub[w_sub > EPS]
+    w_support = w_sub[w_sub > EPS]
+    if np.all(np.abs(w_support - 1.0) < EPS):
+        chosen = support
+    else:
+        chosen = _binarize(
+            missing_n[:, support], w_support, fixed[support], cost[support], cp_sat_time, stats
+        )
+        chosen = support[chosen]
+    body = tuple(sorted(int(f) for f in active[chosen]))
+    if len(near) and (~missing_n[:, np.isin(active, body)].any(axis=1)).any():
+        raise AssertionError("learned a schema with a false positive")  # cannot happen
+    return body
+
+
+def _lp(
+    cost: np.ndarray, missing_n: np.ndarray, fixed: np.ndarray, stats: GreedyStats
+) -> np.ndarray:
+    """min cost.w s.t. missing_n.w >= 1, 0 <= w <= 1, w = 1 where ``fixed``.
+
+    Negatives enter lazily: first those missing the fewest features, then, round after round,
+    the ones the current solution violates most.
+    """
+    # negatives already hit by a fixed feature never bind; identical rows need one constraint
+    open_rows = ~missing_n[:, fixed].any(axis=1) if fixed.any() else np.ones(len(missing_n), bool)
+    patterns = missing_n[open_rows]
+    if len(patterns) == 0:
+        return fixed.astype(np.float64)
+    patterns = unique_rows(patterns)
+    order = np.argsort(patterns.sum(axis=1), kind="stable")
+    active = np.zeros(len(patterns), dtype=bool)
+    active[order[:FIRST_NEGATIVES]] = True
+    while True:
+        values = _glop(cost, patterns[active], fixed)
+        stats.lp_solves += 1
+        slack = patterns.astype(np.float64) @ values
+        violated = np.flatnonzero((slack < 1.0 - EPS) & ~active)
+        if len(violated) == 0:
+            return values
+        worst = violated[np.argsort(slack[violated], kind="stable")]
+        active[worst[:ADD_PER_ROUND]] = True
+
+
+def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:
+    """Solve one covering LP with GLOP through MathOpt, the model filled from numpy arrays."""
+    n = len(cost)
+    proto = model_pb2.ModelProto()
+    proto.variables.ids.extend(range(n))
+    proto.variables.lower_bounds.extend(fixed.astype(np.float64).tolist())
+    proto.variables.upper_bounds.extend([1.0] * n)
+    proto.variables.integers.extend([False] * n)
+    proto.objective.maximize = False
+    proto.objective.linear_coefficients.ids.extend(range(n))
+    proto.objective.linear_coefficients.values.extend(np.asarray(cost, dtype=np.float64).tolist())
+    m = len(rows)
+    proto.linear_constraints.ids.extend(range(m))
+    proto.linear_constraints.lower_bounds.extend([1.0] * m)
+    proto.linear_constraints.upper_bounds.extend([float("inf")] * m)
+    r, c = np.nonzero(rows)
+    proto.linear_constraint_matrix.row_ids.extend(r.tolist())
+    proto.linear_constraint_matrix.column_ids.extend(c.tolist())
+    proto.linear_constraint_matrix.coefficients.extend([1.0] * len(r))
+    model = mathopt.Model.from_model_proto(proto)
+    result = mathopt.solve(model, mathopt.SolverType.GLOP)
+    if result.termination.reason != mathopt.TerminationReason.OPTIMAL:
+        raise RuntimeError(f"GLOP stopped: {result.termination.reason}")
+    values = result.variable_values()
+    by_id = {v.id: x for v, x in values.items()}
+    return np.clip(np.array([by_id[j] for j in range(n)]), 0.0, 1.0)
+
+
+def _binarize(missing_n, w, fixed, cost, time_limit: float, stats: GreedyStats) -> np.ndarray:
+    """Cheapest 0/1 features on the LP support hitting every negative (CP-SAT, hinted)."""
+    n = len(w)
+    patterns = unique_rows(missing_n[~missing_n[:, fixed].any(axis=1)])
+    model = cp_model.CpModel()
+    b = [model.new_bool_var(f"b{j}") for j in range(n)]
+    for j in np.flatnonzero(fixed):
+        model.add(b[j] == 1)
+    for pattern in patterns:
+        model.add_bool_or([b[j] for j in np.flatnonzero(pattern)])
+    scale = 1000  # CP-SAT wants integer costs
+    model.minimize(sum(round(scale * c) * v for c, v in zip(cost, b, strict=True)))
+    for j in range(n):
+        model.add_hint(b[j], bool(w[j] >= 0.5))
+    solver = cp_model.CpSolver()
+    solver.parameters.num_workers = 1  # deterministic
+    solver.parameters.max_deterministic_time = time_limit
+    stats.cp_sat_solves += 1
+    status = solver.solve(model)
+    if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return np.array([bool(solver.value(v)) for v in b])
+    return np.ones(n, dtype=bool)  # the whole support is always feasible

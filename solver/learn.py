@@ -1,0 +1,247 @@
+"""Learning a schema program from a :class:`~schemalang.solver.rows.Dataset` (DESIGN §6).
+
+Per attribute, deactivation schemas first (rows where the attribute is on; positive: it switched
+off), then activation schemas (positive: on at t+1 and not already predicted by the
+self-transition; negative: every row where it is off at t+1). Then the two rewards, as
+multiple-instance problems over the steps' bags of rows. Every schema has zero false positives on
+the training rows; contradictory rows (both labels seen) take their majority label, ties dropped.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from schemalang.solver.features import WindowFeatures
+from schemalang.solver.greedy import Conjunction, GreedyStats, holds, learn_conjunctions
+from schemalang.solver.rows import Dataset, window_offsets
+
+from schemalang import nodes as N
+from schemalang.vocabulary import declare_attributes
+
+POSITIVE, NEGATIVE = "positive", "negative"
+
+
+@dataclass(frozen=True)
+class LearnConfig:
+    budget: int = 2000  # schemas per target, at most
+    cp_sat_time: float = 2.0  # deterministic seconds per binarisation
+
+
+@dataclass
+class TargetReport:
+    """What learning one target did (schemas, and the rows it could not use)."""
+
+    target: str
+    schemas: list[N.Schema] = field(default_factory=list)
+    positives: int = 0
+    negatives: int = 0
+    contradictory_rows: int = 0
+    unexplained: int = 0
+    stats: GreedyStats = field(default_factory=GreedyStats)
+    raw: list[Conjunction] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return {
+            "target": self.target,
+            "schemas": len(self.schemas),
+            "positives": self.positives,
+            "negatives": self.negatives,
+            "contradictory_rows": self.contradictory_rows,
+            "unexplained": self.unexplained,
+        }
+
+
+def name_part(key: str) -> str:
+    """An attribute name usable inside a schema name: ``moving[-1,2]`` -> ``moving_m1_2``."""
+    return re.sub(r"_+$", "", re.sub(r"[\[\],]+", "_", key.replace("-", "m")))
+
+
+class Learner:
+    """Turns a dataset into schemas; one target at a time so runs can checkpoint and resume."""
+
+    def __init__(
+        self,
+        dataset: Dataset,
+        vocabulary: Sequence[str],
+        actions: Sequence[str],
+        config: LearnConfig = LearnConfig(),
+    ):
+        self.dataset = dataset
+        self.vocabulary = list(vocabulary)
+        self.actions = list(actions)
+        self.config = config
+        self.features = WindowFeatures(
+            dataset.windows, dataset.actions, dataset.type_attrs, len(self.actions)
+        )
+        self.drow, self.dcol = window_offsets(dataset.window)
+        # Prefer causes near the target: a feature costs 1 plus a little per cell of distance,
+        # so a schema never trades a nearby literal for an equally separating faraway one.
+        distance = np.abs(self.drow) + np.abs(self.dcol)
+        cell_cost = np.repeat(1.0 + 0.01 * distance, len(self.vocabulary))
+        self.feature_cost = np.concatenate([cell_cost, np.ones(len(self.actions))])
+        # For rewards, try first the rows whose centre cell changes (events cause rewards), and
+        # among those the rows centred on the rarest thing (the ball rather than a brick pixel).
+        changed = np.zeros(dataset.n_rows, dtype=bool)
+        centre_type = dataset.windows[dataset.outcome_row, dataset.centre] if dataset.n_rows else []
+        changed[dataset.outcome_row[dataset.outcome_type != centre_type]] = True
+        totals = self.features.totals()[: self.features.n_cell_features]
+        centre_totals = totals.reshape(-1, len(self.vocabulary))[dataset.centre].astype(np.float64)
+        per_type = np.where(dataset.type_attrs, centre_totals, np.inf).min(axis=1)
+        rarity = per_type[dataset.windows[:, dataset.centre]] if dataset.n_rows else np.zeros(0)
+        self.seed_priority = np.lexsort((rarity, ~changed))
+        self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
+
+    # ---------------------------------------------------------------- attribute targets
+    def changing_attributes(self) -> list[int]:
+        """Attributes whose value at t+1 ever differs from t (the others need no schema)."""
+        ds = self.dataset
+        out = []
+        for a in range(len(self.vocabulary)):
+            label, clear, _ = ds.labels(a)
+            if (label[clear] != ds.current(a)[clear]).any():
+                out.append(a)
+        return out
+
+    def learn_attribute(self, a: int) -> list[TargetReport]:
+        ds, key = self.dataset, self.vocabulary[a]
+        label, clear, contradictory = ds.labels(a)
+        current = ds.current(a)
+        weight = self._row_weights()
+        on_rows = np.flatnonzero(current & clear)
+        off_pos = on_rows[~label[on_rows]]
+        off_neg = on_rows[label[on_rows]]
+        off = self._learn(f"{key} off", off_pos, weight[off_pos], off_neg, [])
+        off.contradictory_rows = contradictory
+        off.schemas = [
+            self._schema(f"{name_part(key)}_off_{i + 1}", f"not {key}", c)
+            for i, c in enumerate(off.raw)
+        ]
+        # what the self-transition already predicts on
+        stays = current.copy()
+        for c in off.raw:
+            stays[on_rows[holds(self.features, on_rows, c.features)]] = False
+        on_pos = np.flatnonzero(clear & label & ~stays)
+        on_neg = np.flatnonzero(clear & ~label)
+        on = self._learn(f"{key} on", on_pos, weight[on_pos], on_neg, [])
+        on.contradictory_rows = contradictory
+        on.schemas = [
+            self._schema(f"{name_part(key)}_on_{i + 1}", key, c) for i, c in enumerate(on.raw)
+        ]
+        return [off, on]
+
+    def learn_reward(self, which: str) -> TargetReport:
+        ds = self.dataset
+        sign = 1 if which == POSITIVE else -1
+        rewarded = np.flatnonzero(ds.step_rewards == sign)
+        others = np.flatnonzero(ds.step_rewards != sign)
+        bags = [ds.bags[i] for i in rewarded]
+        negatives = (
+            np.unique(np.concatenate([ds.bags[i] for i in others]))
+            if len(others)
+            else np.zeros(0, np.int64)
+        )
+        report = self._learn(f"reward {which}", None, np.ones(len(bags)), negatives, bags)
+        report.schemas = [
+            self._schema(f"{which}_{i + 1}", f"reward {which}", c) for i, c in enumerate(report.raw)
+        ]
+        return report
+
+    # -------------------------------------------------------------------- helpers
+    def _row_weights(self) -> np.ndarray:
+        ds = self.dataset
+        return np.bincount(ds.outcome_row, ds.outcome_count, minlength=ds.n_rows).astype(np.float64)
+
+    def _learn(self, target, positives, weights, negatives, bags) -> TargetReport:
+        if positives is not None:
+            bags = [np.array([p]) for p in positives]
+        report = TargetReport(target, positives=len(bags), negatives=len(negatives))
+        if bags:
+            raw, stats = learn_conjunctions(
+                self.features,
+                bags,
+                weights,
+                negatives,
+                self.config.budget,
+                self.config.cp_sat_time,
+                self.feature_cost,
+                self.seed_priority,
+            )
+        else:
+            raw, stats = [], GreedyStats()
+        report.raw = raw
+        report.stats = stats
+        report.unexplained = stats.unexplained_bags
+        return report
+
+    def _schema(self, name: str, head: str, conjunction: Conjunction) -> N.Schema:
+        literals, action = [], None
+        f = self.features
+        for feature in conjunction.features:
+            if feature >= f.n_cell_features:
+                action = self.actions[feature - f.n_cell_features]
+                continue
+            k, a = divmod(feature, f.n_attributes)
+            literals.append(N.Literal.of(self.vocabulary[a], int(self.dcol[k]), int(-self.drow[k])))
+        literals.sort(
+            key=lambda lit: (
+                max(abs(lit.offset[0]), abs(lit.offset[1])),
+                -lit.offset[1],
+                lit.offset[0],
+                lit.key,
+            )
+        )
+        return N.Schema.build(name, head, literals, action, {"support": round(conjunction.support)})
+
+
+def program_header(
+    vocabulary: Sequence[str],
+    actions: Sequence[str],
+    rewards: dict[str, int],
+    outside: Sequence[str],
+    radius: int,
+) -> tuple[N.Item, ...]:
+    """The declarations a learned program starts with."""
+    items: list[N.Item] = [declare_attributes(vocabulary), N.ActionDecl(tuple(actions))]
+    items += [N.RewardDecl(name, value) for name, value in rewards.items()]
+    items.append(N.OutsideDecl(tuple(N.AttributeRef.of(k) for k in outside)))
+    items.append(N.RadiusDecl(radius))
+    return tuple(items)
+
+
+def learn_program(
+    learner: Learner,
+    rewards: dict[str, int],
+    outside: Sequence[str],
+    progress: Callable[[str], None] | None = None,
+    finished: dict[str, list[N.Schema]] | None = None,
+    on_target: Callable[[str, list[N.Schema], list[dict]], None] | None = None,
+) -> tuple[N.Program, list[dict]]:
+    """Learn every target; ``finished`` (from a checkpoint) holds targets already learned."""
+    finished = dict(finished or {})
+    reports: list[dict] = []
+    units = [("attribute", a) for a in learner.changing_attributes()]
+    units += [("reward", name) for name in (POSITIVE, NEGATIVE) if name in rewards]
+    schemas: list[N.Schema] = []
+    for kind, what in units:
+        unit = learner.vocabulary[what] if kind == "attribute" else f"reward {what}"
+        if unit in finished:
+            schemas += finished[unit]
+            continue
+        if progress:
+            progress(unit)
+        results = (
+            learner.learn_attribute(what) if kind == "attribute" else [learner.learn_reward(what)]
+        )
+        learned = [s for r in results for s in r.schemas]
+        summaries = [r.summary() for r in results]
+        reports += summaries
+        schemas += learned
+        if on_target:
+            on_target(unit, learned, summaries)
+    header = program_header(
+        learner.vocabulary, learner.actions, rewards, outside, learner.dataset.window.reach
+    )
+    return N.Program(header + tuple(schemas)), reports

@@ -1,0 +1,270 @@
+"""Training rows for schema learning, built from entity states without materialising them all.
+
+A row is what one schema grounding sees: the attributes of the cells in a window around a target
+cell at time t, plus the action. Rows are stored compactly and deduplicated as they arrive:
+
+- every distinct combination of attributes a cell can have is a *cell type* (Breakout has a few
+  hundred), so a window is a short vector of type ids and a row is (window, action);
+- per transition only the cells whose window changed since the previous frame, or whose own
+  value changes, make rows (any other cell repeats the row it made a frame earlier, unless the
+  action changed); every ``full_every`` frames (and on an episode's first) every cell makes one,
+  so that the static windows are seen under every action;
+- identical rows are merged; for each row we count the cell types that followed it, so a row seen
+  with two outcomes (a stochastic engine, an unpredictable event) is resolved per target later.
+
+Rewards are kept per step as bags of rows (multiple-instance learning: a rewarded step is
+explained once any of its rows is).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
+
+
+@dataclass
+class CellTypes:
+    """The distinct attribute combinations seen so far; type 0 is 'beyond the screen'."""
+
+    n_attributes: int
+    outside: np.ndarray  # attributes true beyond the screen
+    keys: dict[bytes, int] = field(default_factory=dict)
+    table: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.table:
+            self.table.append(np.asarray(self.outside, dtype=bool).copy())
+
+    def ids(self, cells: np.ndarray) -> np.ndarray:
+        """Type ids of cells given as a bool array (n_cells, n_attributes)."""
+        if len(cells) == 0:
+            return np.zeros(0, dtype=np.uint16)
+        packed = np.packbits(cells, axis=1)
+        keys = np.ascontiguousarray(packed).view(np.dtype((np.void, packed.shape[1]))).ravel()
+        unique, inverse = np.unique(keys, return_inverse=True)
+        mapped = np.empty(len(unique), dtype=np.uint16)
+        for i, key in enumerate(unique):
+            raw = key.tobytes()
+            type_id = self.keys.get(raw)
+            if type_id is None:
+                type_id = len(self.table)
+                if type_id >= np.iinfo(np.uint16).max:
+                    raise ValueError("more than 65534 distinct cell types")
+                self.keys[raw] = type_id
+                self.table.append(cells[np.flatnonzero(keys == key)[0]].copy())
+            mapped[i] = type_id
+        return mapped[inverse.ravel()]
+
+    def matrix(self) -> np.ndarray:
+        """bool (n_types, n_attributes): which attributes each type has."""
+        return np.stack(self.table)
+
+
+@dataclass(frozen=True)
+class Window:
+    """The cells a schema may look at: a square of ``radius`` around the target, plus arms along
+    the row (``arm_x``) and the column (``arm_y``) reaching further.
+
+    The arms let a local rule see a far wall on its own row (a 23-px paddle is blocked by a wall
+    up to 24 px from its rightmost part) without the cost of a 49 x 49 square.
+    """
+
+    radius: int = 4
+    arm_x: int = 0
+    arm_y: int = 0
+
+    def offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column offsets of the window cells, in a fixed order; (0, 0) is included."""
+        r = self.radius
+        drow, dcol = np.mgrid[-r : r + 1, -r : r + 1]
+        cells = list(zip(drow.ravel().tolist(), dcol.ravel().tolist(), strict=True))
+        cells += [(0, d) for d in range(-self.arm_x, self.arm_x + 1) if abs(d) > r]
+        cells += [(d, 0) for d in range(-self.arm_y, self.arm_y + 1) if abs(d) > r]
+        rows, cols = zip(*cells, strict=True)
+        return np.array(rows), np.array(cols)
+
+    @property
+    def reach(self) -> int:
+        """The largest |offset| in the window (the program's declared radius)."""
+        return max(self.radius, self.arm_x, self.arm_y)
+
+
+def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
+    return window.offsets()
+
+
+class RowStore:
+    """Accumulates deduplicated rows from a stream of transitions (arrays only)."""
+
+    def __init__(
+        self,
+        n_attributes: int,
+        outside: np.ndarray,
+        window: Window = Window(),
+        full_every: int = 200,
+    ):
+        self.window = window
+        self.full_every = full_every
+        self.types = CellTypes(n_attributes, np.asarray(outside, dtype=bool))
+        self.drow, self.dcol = window.offsets()
+        self.window_size = len(self.drow)
+        self._row_ids: dict[bytes, int] = {}
+        self._windows: list[np.ndarray] = []
+        self._actions: list[int] = []
+        self._outcomes: list[np.ndarray] = []  # (row, next type) pairs, one per occurrence
+        self.bags: list[np.ndarray] = []  # per step: the rows it made
+        self.step_rewards: list[int] = []
+        self.transitions = 0
+        self.occurrences = 0
+        self.excluded_steps = 0
+        self._grid: np.ndarray | None = None
+        self._previous_action: int | None = None
+        self._frames_since_full = 0
+
+    # ------------------------------------------------------------------ building
+    def start_episode(self, state: np.ndarray) -> None:
+        """First frame of an episode (or after anything the model cannot predict)."""
+        self._grid = self._type_grid(state)
+        self._state = state
+        self._previous_action = None
+        self._frames_since_full = self.full_every  # the first transition makes every row
+
+    def add(self, action: int, next_state: np.ndarray, reward: int, predictable: bool = True):
+        """Record the transition from the current frame to ``next_state``.
+
+        An unpredictable transition (a respawn, a speed-up's re-indexed velocity) makes no rows:
+        it restarts the stream at ``next_state`` and is counted in ``excluded_steps``.
+        """
+        if self._grid is None:
+            raise ValueError("call start_episode first")
+        if not predictable:
+            self.excluded_steps += 1
+            self.start_episode(next_state)
+            return
+        state, grid = self._state, self._grid
+        changed_cells = np.flatnonzero((state != next_state).any(axis=0))
+        h, w = grid.shape
+        next_grid = grid.copy()
+        if changed_cells.size:
+            rows, cols = np.divmod(changed_cells, w)
+            next_grid[rows, cols] = self.types.ids(next_state[:, rows, cols].T)
+        full = self._frames_since_full >= self.full_every
+        if full:
+            cells = np.arange(h * w)
+            self._frames_since_full = 0
+        else:
+            self._frames_since_full += 1
+            # windows that changed since the previous frame, and cells whose own value changes
+            cells = self._near(self._changed_before, h, w)
+            if changed_cells.size:
+                cells = np.union1d(cells, changed_cells)
+        row_ids = self._rows(grid, cells, action)
+        self._outcomes.append(
+            np.stack([row_ids, next_grid.ravel()[cells].astype(np.int64)], axis=1)
+        )
+        self.bags.append(np.unique(row_ids))
+        self.step_rewards.append(int(np.sign(reward)))
+        self.transitions += 1
+        self.occurrences += len(cells)
+        self._changed_before = changed_cells
+        self._grid, self._state, self._previous_action = next_grid, next_state, action
+
+    _changed_before = np.zeros(0, dtype=np.int64)
+
+    def _near(self, flat_cells: np.ndarray, h: int, w: int) -> np.ndarray:
+        if flat_cells.size == 0:
+            return flat_cells
+        rows, cols = np.divmod(flat_cells, w)
+        r = (rows[:, None] + self.drow[None]).ravel()
+        c = (cols[:, None] + self.dcol[None]).ravel()
+        keep = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        return np.unique(r[keep] * w + c[keep])
+
+    def _type_grid(self, state: np.ndarray) -> np.ndarray:
+        n, h, w = state.shape
+        return self.types.ids(state.reshape(n, -1).T).reshape(h, w)
+
+    def _rows(self, grid: np.ndarray, cells: np.ndarray, action: int) -> np.ndarray:
+        w = grid.shape[1]
+        r0 = self.window.reach
+        padded = np.pad(grid, r0, constant_values=OUTSIDE_TYPE)
+        rows, cols = np.divmod(cells, w)
+        windows = padded[rows[:, None] + r0 + self.drow[None], cols[:, None] + r0 + self.dcol[None]]
+        keys = np.concatenate([windows, np.full((len(cells), 1), action, np.uint16)], axis=1)
+        keys = np.ascontiguousarray(keys)
+        view = keys.view(np.dtype((np.void, keys.shape[1] * keys.itemsize))).ravel()
+        unique, first, inverse = np.unique(view, return_index=True, return_inverse=True)
+        ids = np.empty(len(unique), dtype=np.int64)
+        for i, key in enumerate(unique):
+            raw = key.tobytes()
+            row = self._row_ids.get(raw)
+            if row is None:
+                row = len(self._windows)
+                self._row_ids[raw] = row
+                self._windows.append(windows[first[i]])
+                self._actions.append(action)
+            ids[i] = row
+        return ids[inverse.ravel()]
+
+    # ------------------------------------------------------------------ results
+    def dataset(self) -> Dataset:
+        outcomes = np.concatenate(self._outcomes) if self._outcomes else np.zeros((0, 2), np.int64)
+        pairs, counts = np.unique(outcomes, axis=0, return_counts=True)
+        return Dataset(
+            windows=np.array(self._windows, dtype=np.uint16).reshape(-1, self.window_size),
+            actions=np.array(self._actions, dtype=np.int64),
+            outcome_row=pairs[:, 0] if len(pairs) else np.zeros(0, np.int64),
+            outcome_type=pairs[:, 1] if len(pairs) else np.zeros(0, np.int64),
+            outcome_count=counts,
+            type_attrs=self.types.matrix(),
+            window=self.window,
+            bags=self.bags,
+            step_rewards=np.array(self.step_rewards, dtype=np.int64),
+            transitions=self.transitions,
+            occurrences=self.occurrences,
+            excluded_steps=self.excluded_steps,
+        )
+
+
+@dataclass
+class Dataset:
+    """Deduplicated rows and what followed them; everything the learner needs."""
+
+    windows: np.ndarray  # (rows, window cells) uint16 cell types
+    actions: np.ndarray  # (rows,)
+    outcome_row: np.ndarray  # (pairs,) row id ...
+    outcome_type: np.ndarray  # ... the type its centre cell had at t+1 ...
+    outcome_count: np.ndarray  # ... and how often
+    type_attrs: np.ndarray  # (types, attributes) bool
+    window: Window
+    bags: list[np.ndarray]
+    step_rewards: np.ndarray
+    transitions: int
+    occurrences: int
+    excluded_steps: int
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.windows)
+
+    @property
+    def centre(self) -> int:
+        """Index of the target cell itself in a window."""
+        drow, dcol = self.window.offsets()
+        return int(np.flatnonzero((drow == 0) & (dcol == 0))[0])
+
+    def labels(self, attribute: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Majority label of ``attribute`` at t+1 per row, a mask of rows with a clear label,
+        and the number of contradictory rows (both labels seen; ties are dropped)."""
+        on = self.type_attrs[self.outcome_type, attribute]
+        yes = np.bincount(self.outcome_row[on], self.outcome_count[on], minlength=self.n_rows)
+        no = np.bincount(self.outcome_row[~on], self.outcome_count[~on], minlength=self.n_rows)
+        contradictory = int(((yes > 0) & (no > 0)).sum())
+        return yes > no, yes != no, contradictory
+
+    def current(self, attribute: int) -> np.ndarray:
+        """The attribute's value at the row's centre cell at time t."""
+        return self.type_attrs[self.windows[:, self.centre], attribute]

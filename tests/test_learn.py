@@ -1,0 +1,203 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from schemalang.solver.features import DenseFeatures
+from schemalang.solver.greedy import holds, learn_conjunctions
+from schemalang.solver.learn import Learner
+from schemalang.solver.rows import Window
+
+import schemalang
+from schemalang.agent.collect import ACTIONS, collect_rows, vocabulary_of
+from schemalang.agent.score import score
+
+
+def planted_problem(seed: int):
+    rng = np.random.default_rng(seed)
+    n, d = 6000, 120
+    matrix = rng.random((n, d)) < 0.08
+    planted = [(3, 17, 42), (5, 99), (7, 8, 9, 10)]
+    for body in planted:
+        rows = rng.choice(n, 150, replace=False)
+        matrix[np.ix_(rows, body)] = True
+    label = np.zeros(n, dtype=bool)
+    for body in planted:
+        label |= matrix[:, body].all(axis=1)
+    return DenseFeatures(matrix), label, planted
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_planted_schemas_are_recovered_exactly(seed):
+    features, label, planted = planted_problem(seed)
+    positives, negatives = np.flatnonzero(label), np.flatnonzero(~label)
+    learned, stats = learn_conjunctions(
+        features, [np.array([p]) for p in positives], np.ones(len(positives)), negatives
+    )
+    assert sorted(c.features for c in learned) == sorted(planted)
+    assert stats.unexplained_bags == 0
+
+
+def test_multiple_instance_bags_are_explained_by_one_row_each():
+    features, label, _ = planted_problem(3)
+    rng = np.random.default_rng(0)
+    positives, negatives = np.flatnonzero(label), np.flatnonzero(~label)
+    # each positive hides in a bag with negatives... that are not negatives of the target
+    spare = rng.permutation(negatives)[: 2 * len(positives)].reshape(-1, 2)
+    bags = [np.array([p, *s]) for p, s in zip(positives, spare, strict=True)]
+    remaining = np.setdiff1d(negatives, spare.ravel())
+    learned, _ = learn_conjunctions(features, bags, np.ones(len(bags)), remaining)
+    everything = np.arange(features.n_rows)
+    fires = np.zeros(features.n_rows, dtype=bool)
+    for c in learned:
+        fires |= holds(features, everything, c.features)
+    assert not fires[remaining].any()  # zero false positives
+    assert all(fires[bag].any() for bag in bags)  # every bag explained
+
+
+@pytest.fixture(scope="module")
+def mini_learner():
+    dataset = collect_rows("mini", 800, seed=1, deterministic=True, window=Window(4, 24, 0))
+    return Learner(dataset, vocabulary_of("mini"), ACTIONS)
+
+
+def test_no_learned_schema_fires_on_a_training_negative(mini_learner):
+    learner = mini_learner
+    vocabulary = learner.vocabulary
+    checked = 0
+    for name in ("ball", "moving[1,1]", "paddle[0,0]", "paddle[22,3]", "red"):
+        a = vocabulary.index(name)
+        off, on = learner.learn_attribute(a)
+        label, clear, _ = learner.dataset.labels(a)
+        current = learner.dataset.current(a)
+        rows = np.arange(learner.dataset.n_rows)
+        for conjunction in off.raw:
+            fires = holds(learner.features, rows, conjunction.features)
+            assert not (fires & current & clear & label).any()
+            checked += 1
+        for conjunction in on.raw:
+            fires = holds(learner.features, rows, conjunction.features)
+            assert not (fires & clear & ~label).any()
+            checked += 1
+    assert checked > 10
+
+
+def run_learn_cli(*args: str, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "schemalang", "learn", *args, "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        **kwargs,
+    )
+
+
+LEARN_ARGS = ("mini", "--frames", "700", "--seed", "4", "--deterministic")
+
+
+@pytest.fixture(scope="module")
+def learned_model(tmp_path_factory):
+    out = tmp_path_factory.mktemp("model") / "mini.schema"
+    result = run_learn_cli(*LEARN_ARGS, "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+def test_same_seed_gives_a_byte_identical_file(learned_model, tmp_path):
+    again = tmp_path / "again.schema"
+    result = run_learn_cli(*LEARN_ARGS, "-o", str(again), "--workers", "1")
+    assert result.returncode == 0, result.stderr
+    assert again.read_bytes() == learned_model.read_bytes()
+    program = schemalang.load(again)  # a valid, checked program
+    assert len(program.schemas) > 50
+    assert all(s.meta("support") is not None for s in program.schemas)
+
+
+def test_a_killed_run_resumes_to_the_same_file(learned_model, tmp_path):
+    out = tmp_path / "resumed.schema"
+    progress = tmp_path / "resumed.schema.ckpt" / "targets.json"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "schemalang",
+            "learn",
+            *LEARN_ARGS,
+            "-o",
+            str(out),
+            "--quiet",
+            "--workers",
+            "1",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and process.poll() is None:
+        if progress.exists() and len(json.loads(progress.read_text() or "{}")) >= 3:
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run finished before it could be interrupted"
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert not out.exists()
+    result = run_learn_cli(*LEARN_ARGS, "-o", str(out), "--resume")
+    assert result.returncode == 0, result.stderr
+    assert out.read_bytes() == learned_model.read_bytes()
+    assert not progress.parent.exists()
+
+
+def test_resume_refuses_a_checkpoint_of_another_job(tmp_path):
+    out = tmp_path / "m.schema"
+    ckpt = tmp_path / "m.schema.ckpt"
+    ckpt.mkdir()
+    (ckpt / "job.json").write_text(json.dumps({"env": "standard"}))
+    result = run_learn_cli(*LEARN_ARGS, "-o", str(out), "--resume")
+    assert result.returncode == 3 and "different job" in result.stderr
+
+
+def test_learned_mini_model_predicts_ball_paddle_and_motion(learned_model):
+    network = schemalang.compile_program(schemalang.load(learned_model), vocabulary_of("mini"))
+    report = score(network, "mini", 400, seed=77, deterministic=True)
+    assert report.transitions > 300
+    # 700 frames only (the test must stay quick): the paddle is learned completely, the ball's
+    # flight partly (bench/learn.py measures larger budgets); precision must hold regardless.
+    checked = 0
+    for name, counts in report.attributes.items():
+        if counts.tp + counts.fn < 20:
+            continue
+        if name.startswith("paddle["):
+            assert counts.precision >= 0.99 and counts.recall >= 0.95, (name, counts)
+            checked += 1
+        elif name.startswith("moving[") or name == "ball":
+            assert counts.precision is None or counts.precision >= 0.97, (name, counts)
+            assert name != "ball" or counts.recall >= 0.4, (name, counts)
+            checked += 1
+    assert checked > 50
+
+
+def test_score_cli_reports_json(learned_model):
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "schemalang",
+            "score",
+            str(learned_model),
+            "mini",
+            "--frames",
+            "100",
+            "--deterministic",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["transitions"] > 90 and "ball" in report["attributes"]
