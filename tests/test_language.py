@@ -313,3 +313,24 @@ def test_dump_is_atomic_and_load_reads_it(tmp_path):
     schemalang.dump(program, target)
     assert schemalang.load(target) == program
     assert [p.name for p in tmp_path.iterdir()] == ["out.schema"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(SEED_TEXTS), MUTATIONS)
+def test_check_cli_on_fuzzed_files_exits_0_or_3_without_traceback(text, mutations):
+    import contextlib
+    import io
+    import tempfile
+
+    for kind, where, piece in mutations:
+        k = where % (len(text) + 1)
+        cut = len(piece) if kind != "insert" else 0
+        text = text[:k] + ("" if kind == "delete" else piece) + text[k + cut :]
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "fuzz.schema"
+        path.write_text(text)
+        err, out = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            code = main(["check", str(path)])
+    assert code in (0, 3)
+    assert "Traceback" not in err.getvalue()

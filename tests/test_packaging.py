@@ -72,6 +72,20 @@ def test_wheel_has_namespace_and_grammar(installed_wheel, tmp_path):
     assert result.returncode == 0, result.stderr
 
 
+def test_wheel_runs_python_dash_m(installed_wheel, tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(installed_wheel))
+    result = subprocess.run(
+        [sys.executable, "-m", "schemalang", "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "conformance" in result.stdout and "check" in result.stdout
+
+
 def test_wheel_runs_the_cli(installed_wheel, tmp_path):
     result = _python(
         installed_wheel,

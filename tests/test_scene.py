@@ -109,3 +109,46 @@ def test_scene_cli_writes_a_parsable_file(tmp_path):
     assert result.returncode == 0, result.stderr
     scene = parse_scene(out.read_text())
     assert scene.variant == "mini" and (scene.width, scene.height) == (54, 67)
+
+
+def test_rollout_from_a_scene_and_a_bad_scene_is_exit_3(tmp_path):
+    good = tmp_path / "good.scene"
+    good.write_text(GOOD)
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "schemalang",
+            "rollout",
+            "standard",
+            "--scene",
+            str(good),
+            "--episodes",
+            "1",
+            "--max-frames",
+            "50",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    bad = tmp_path / "bad.scene"
+    bad.write_text(GOOD.replace("speed: 1", "speed: 9"))
+    result = subprocess.run(
+        [sys.executable, "-m", "schemalang", "rollout", "standard", "--scene", str(bad)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 3
+    assert f"{bad}:5:1: speed must be 1 or 2" in result.stderr and "^" in result.stderr
+    assert "Traceback" not in result.stderr
+    mismatch = subprocess.run(
+        [sys.executable, "-m", "schemalang", "rollout", "mini", "--scene", str(good)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert mismatch.returncode == 3 and "does not match" in mismatch.stderr

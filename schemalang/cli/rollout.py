@@ -23,6 +23,7 @@ def register(subparsers) -> None:
         default=None,
         help="frames per episode (default: the variation's registered limit)",
     )
+    parser.add_argument("--scene", metavar="FILE", help="start every episode from this scene file")
     parser.add_argument("--show", action="store_true", help="print the final frame as text")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.set_defaults(func=run)
@@ -34,8 +35,11 @@ def run(args: argparse.Namespace) -> int:
     from schemalang.envs import make, resolve
     from schemalang.envs.policies import get_policy
 
+    from schemalang.envs.scene import load_scene
+
     variant = resolve(args.env)
     policy = get_policy(args.policy)
+    scene = load_scene(args.scene) if args.scene else None
     limit = args.max_frames if args.max_frames is not None else variant.max_episode_steps
     env = make(
         variant.short,
@@ -46,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed + 1_000_003)
     episodes = []
     for episode in range(args.episodes):
-        env.reset(seed=args.seed + episode)
+        env.reset(seed=args.seed + episode, options={"scene": scene} if scene else None)
         engine = env.unwrapped.engine
         score, frames, done = 0.0, 0, False
         while not done and (limit == 0 or frames < limit):
