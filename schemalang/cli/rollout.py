@@ -34,7 +34,6 @@ def run(args: argparse.Namespace) -> int:
 
     from schemalang.envs import make, resolve
     from schemalang.envs.policies import get_policy
-
     from schemalang.envs.scene import load_scene
 
     variant = resolve(args.env)
