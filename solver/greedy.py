@@ -28,6 +28,10 @@ from ortools.math_opt.python import mathopt
 from ortools.sat.python import cp_model
 
 EPS = 1e-7
+# How much the anchor's rarity counts against the positives it covers. Squared, the anchor is
+# nearly always the rarest thing that moves (the ball rather than a brick pixel), so a schema
+# cannot fire on static scenery it never saw (measured: `empty` precision 0.55 -> 0.97 on Mini).
+ANCHOR_RARITY = 2.0
 FIRST_NEGATIVES = 200
 ADD_PER_ROUND = 500
 
@@ -76,12 +80,15 @@ def learn_conjunctions(
     cp_sat_time: float = 2.0,
     feature_cost: np.ndarray | None = None,
     seed_priority: np.ndarray | None = None,
+    min_support: float = 0.0,
 ) -> tuple[list[Conjunction], GreedyStats]:
     """Greedy cover of the bags by zero-false-positive conjunctions, at most ``budget`` of them.
 
     ``feature_cost`` (per feature, default 1) weighs the simplification step, so that among
     equally good schemas the cheaper features win (the learner uses it to prefer nearby cells).
     ``seed_priority`` (per row, lower first) orders the seeds tried inside a bag.
+    ``min_support`` is the paper's complexity trade-off made concrete: a schema that explains
+    less positive weight than this is not worth its literals, and its bag stays unexplained.
     """
     stats = GreedyStats()
     negative = np.zeros(features.n_rows, dtype=bool)
@@ -121,6 +128,10 @@ def learn_conjunctions(
         covered_rows = holds(features, rows, body)
         covered = set(owner[covered_rows].tolist())
         support = float(sum(bag_weights[i] for i in covered))
+        if support < min_support:
+            open_bags.pop(0)
+            stats.unexplained_bags += 1
+            continue
         learned.append(Conjunction(body, support))
         open_bags = [i for i in open_bags if i not in covered]
     return learned, stats
@@ -132,7 +143,7 @@ def _fit(features, seed, rows, weights, negative, stats, cp_sat_time, feature_co
     present = features.values(rows, active)  # positives x seed features
     coverage = weights @ present
     totals = features.totals()[active].astype(np.float64)
-    anchor_at = int(np.argmax(coverage / (totals + 1.0)))
+    anchor_at = int(np.argmax(coverage / (totals + 1.0) ** ANCHOR_RARITY))
     anchor = int(active[anchor_at])
     near = features.rows_with(anchor, among=np.flatnonzero(negative))
     missing_n = ~features.values(near, active)

@@ -28,6 +28,7 @@ POSITIVE, NEGATIVE = "positive", "negative"
 class LearnConfig:
     budget: int = 2000  # schemas per target, at most
     cp_sat_time: float = 2.0  # deterministic seconds per binarisation
+    min_support: float = 3.0  # occurrences a schema must explain to be kept
 
 
 @dataclass
@@ -168,6 +169,7 @@ class Learner:
                 self.config.cp_sat_time,
                 self.feature_cost,
                 self.seed_priority,
+                self.config.min_support,
             )
         else:
             raw, stats = [], GreedyStats()

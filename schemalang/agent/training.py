@@ -39,6 +39,7 @@ class LearnJob:
     arm_x: int = 24
     arm_y: int = 0
     budget: int = 2000
+    min_support: float = 3.0
 
 
 def checkpoint_dir(output: Path) -> Path:
@@ -135,7 +136,8 @@ def run_learn(
         )
         _save_dataset(dataset, rows_path)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
-    learner = Learner(dataset, vocabulary, ACTIONS, LearnConfig(budget=job.budget))
+    config = LearnConfig(budget=job.budget, min_support=job.min_support)
+    learner = Learner(dataset, vocabulary, ACTIONS, config)
     units = [("attribute", a) for a in learner.changing_attributes()]
     units += [("reward", name) for name in REWARDS]
     names = [vocabulary[w] if k == "attribute" else f"reward {w}" for k, w in units]

@@ -34,6 +34,12 @@ def register(subparsers) -> None:
         "--budget", type=positive_int, default=2000, help="schemas per target, at most"
     )
     parser.add_argument(
+        "--min-support",
+        type=float,
+        default=3.0,
+        help="occurrences a schema must explain to be kept (default 3; 0 keeps every schema)",
+    )
+    parser.add_argument(
         "--workers", type=nonnegative_int, default=0, help="processes (0: one per core)"
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -57,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
         args.arm_x,
         args.arm_y,
         args.budget,
+        args.min_support,
     )
     bars: dict[str, Progress] = {}
 
