@@ -18,6 +18,7 @@ explained once any of its rows is).
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -162,10 +163,9 @@ class RowStore:
             if changed_cells.size:
                 cells = np.union1d(cells, changed_cells)
         row_ids = self._rows(grid, cells, action)
-        self._outcomes.append(
-            np.stack([row_ids, next_grid.ravel()[cells].astype(np.int64)], axis=1)
-        )
-        self.bags.append(np.unique(row_ids))
+        pairs = np.stack([row_ids, next_grid.ravel()[cells].astype(np.int64)], axis=1)
+        self._outcomes.append(pairs.astype(np.int32))
+        self.bags.append(np.unique(row_ids).astype(np.int32))
         self.step_rewards.append(int(np.sign(reward)))
         self.transitions += 1
         self.occurrences += len(cells)
@@ -199,7 +199,9 @@ class RowStore:
         unique, first, inverse = np.unique(view, return_index=True, return_inverse=True)
         ids = np.empty(len(unique), dtype=np.int64)
         for i, key in enumerate(unique):
-            raw = key.tobytes()
+            # a 128-bit digest stands for the row (a collision is ~1e-26 likely at 1e6 rows):
+            # it keeps the index at a fraction of the rows' size
+            raw = hashlib.blake2b(key.tobytes(), digest_size=16).digest()
             row = self._row_ids.get(raw)
             if row is None:
                 row = len(self._windows)
@@ -211,7 +213,8 @@ class RowStore:
 
     # ------------------------------------------------------------------ results
     def dataset(self) -> Dataset:
-        outcomes = np.concatenate(self._outcomes) if self._outcomes else np.zeros((0, 2), np.int64)
+        outcomes = np.concatenate(self._outcomes) if self._outcomes else np.zeros((0, 2), np.int32)
+        outcomes = outcomes.astype(np.int64)
         pairs, counts = np.unique(outcomes, axis=0, return_counts=True)
         return Dataset(
             windows=np.array(self._windows, dtype=np.uint16).reshape(-1, self.window_size),
