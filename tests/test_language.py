@@ -246,17 +246,19 @@ MUTATIONS = st.lists(
 SEED_TEXTS = [p.read_text() for p in FIXTURES]
 
 
+def mutate(text: str, mutations) -> str:
+    """Apply (insert | delete | replace, position, piece) edits to ``text``."""
+    for kind, where, piece in mutations:
+        k = where % (len(text) + 1)
+        cut = 0 if kind == "insert" else len(piece)
+        text = text[:k] + ("" if kind == "delete" else piece) + text[k + cut :]
+    return text
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.sampled_from(SEED_TEXTS), MUTATIONS)
 def test_fuzzed_files_raise_only_our_errors(text, mutations):
-    for kind, where, piece in mutations:
-        k = where % (len(text) + 1)
-        if kind == "insert":
-            text = text[:k] + piece + text[k:]
-        elif kind == "delete":
-            text = text[:k] + text[k + len(piece) :]
-        else:
-            text = text[:k] + piece + text[k + len(piece) :]
+    text = mutate(text, mutations)
     try:
         program = parse(text, "fuzz.schema")
     except (SchemaSyntaxError, SchemaSemanticError) as error:
@@ -322,10 +324,7 @@ def test_check_cli_on_fuzzed_files_exits_0_or_3_without_traceback(text, mutation
     import io
     import tempfile
 
-    for kind, where, piece in mutations:
-        k = where % (len(text) + 1)
-        cut = len(piece) if kind != "insert" else 0
-        text = text[:k] + ("" if kind == "delete" else piece) + text[k + cut :]
+    text = mutate(text, mutations)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "fuzz.schema"
         path.write_text(text)
