@@ -206,7 +206,8 @@ class RowStore:
             if row is None:
                 row = len(self._windows)
                 self._row_ids[raw] = row
-                self._windows.append(windows[first[i]])
+                # a copy: a view would keep this frame's whole window matrix alive
+                self._windows.append(windows[first[i]].copy())
                 self._actions.append(action)
             ids[i] = row
         return ids[inverse.ravel()]
