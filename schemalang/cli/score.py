@@ -30,9 +30,14 @@ def run(args: argparse.Namespace) -> int:
     from schemalang.agent.collect import vocabulary_of
     from schemalang.agent.score import score
     from schemalang.envs import resolve
+    from schemalang.errors import InputError
 
     variant = resolve(args.env)
-    network = schemalang.compile_program(schemalang.load(args.model), vocabulary_of(variant.short))
+    program = schemalang.load(args.model)
+    try:
+        network = schemalang.compile_program(program, vocabulary_of(variant.short))
+    except InputError as error:
+        raise InputError(f"{args.model}: {error} of {variant.env_id}") from None
     report = score(network, variant.short, args.frames, args.seed, args.policy, args.deterministic)
     if args.json:
         emit_json({"model": args.model, "env": variant.env_id, **report.to_json()})
