@@ -7,7 +7,6 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from schemalang.envs import constants as C
 from schemalang.envs.engine import BreakoutEngine, EngineRules
 from schemalang.envs.entities import EntityTracker, Vocabulary, default_vocabulary
 from schemalang.envs.render import render_ansi, render_rgb
@@ -122,13 +121,3 @@ class BreakoutEnv(gym.Env):
         if self.entities:
             info["entities"] = self.tracker.current(engine)
         return info
-
-
-def make_rules_like(base: EngineRules, **changes: Any) -> EngineRules:
-    """A copy of ``base`` with some fields changed."""
-    from dataclasses import replace
-
-    return replace(base, **changes)
-
-
-__all__ = ["BreakoutEnv", "C", "make_rules_like"]

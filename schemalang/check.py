@@ -22,7 +22,7 @@ def check_program(program: N.Program, path: str = "<string>", text: str = "") ->
     attributes, families = _declared_attributes(program, report)
     actions = _declared_actions(program, report)
     rewards = _declared_rewards(program, report)
-    _check_name_clashes(program, attributes, families, actions, rewards, report)
+    _check_name_clashes(program, attributes, families, actions, report)
     radius = _single(program, N.RadiusDecl, "radius", report)
     if radius is not None and radius.radius < 0:
         report.error(radius.pos, f"radius must be >= 0, got {radius.radius}")
@@ -118,7 +118,7 @@ def _declared_rewards(program: N.Program, report: _Report) -> set[str]:
     return rewards
 
 
-def _check_name_clashes(program, attributes, families, actions, rewards, report) -> None:
+def _check_name_clashes(program, attributes, families, actions, report) -> None:
     plain = {a for a in attributes if "[" not in a} | set(families)
     for item in program.items:
         if isinstance(item, N.ActionDecl):

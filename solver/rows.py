@@ -122,7 +122,6 @@ class RowStore:
         self.occurrences = 0
         self.excluded_steps = 0
         self._grid: np.ndarray | None = None
-        self._previous_action: int | None = None
         self._frames_since_full = 0
 
     # ------------------------------------------------------------------ building
@@ -130,7 +129,7 @@ class RowStore:
         """First frame of an episode (or after anything the model cannot predict)."""
         self._grid = self._type_grid(state)
         self._state = state
-        self._previous_action = None
+        self._changed_before = np.zeros(0, dtype=np.int64)
         self._frames_since_full = self.full_every  # the first transition makes every row
 
     def add(self, action: int, next_state: np.ndarray, reward: int, predictable: bool = True):
@@ -170,9 +169,7 @@ class RowStore:
         self.transitions += 1
         self.occurrences += len(cells)
         self._changed_before = changed_cells
-        self._grid, self._state, self._previous_action = next_grid, next_state, action
-
-    _changed_before = np.zeros(0, dtype=np.int64)
+        self._grid, self._state = next_grid, next_state
 
     def _near(self, flat_cells: np.ndarray, h: int, w: int) -> np.ndarray:
         if flat_cells.size == 0:
