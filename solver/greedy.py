@@ -102,13 +102,21 @@ def learn_conjunctions(
     # heaviest bags first, then by first row: deterministic
     open_bags.sort(key=lambda i: (-bag_weights[i], int(bags[i][0])))
     learned: list[Conjunction] = []
-    while open_bags and len(learned) < budget:
-        rows = np.concatenate([bags[i] for i in open_bags])
-        owner = np.concatenate([np.full(len(bags[i]), i) for i in open_bags])
-        weights = np.concatenate(
-            [np.full(len(bags[i]), bag_weights[i] / len(bags[i])) for i in open_bags]
-        )
-        first = open_bags[0]
+    lengths = np.array([len(b) for b in bags], dtype=np.int64)
+    all_rows = np.concatenate(bags) if bags else np.zeros(0, np.int64)
+    all_owner = np.repeat(np.arange(len(bags)), lengths)
+    all_weights = np.repeat(bag_weights / np.maximum(lengths, 1), lengths)
+    is_open = np.zeros(len(bags), dtype=bool)
+    is_open[open_bags] = True
+    negative_rows = np.flatnonzero(negative)
+    queue = iter(open_bags)
+    first = next(queue, None)
+    while first is not None and len(learned) < budget:
+        if not is_open[first]:
+            first = next(queue, None)
+            continue
+        live = is_open[all_owner]
+        rows, owner, weights = all_rows[live], all_owner[live], all_weights[live]
         body = None
         seeds = bags[first]
         if seed_priority is not None:
@@ -116,28 +124,27 @@ def learn_conjunctions(
         for seed in seeds:
             stats.seeds += 1
             body = _fit(
-                features, int(seed), rows, weights, negative, stats, cp_sat_time, feature_cost
+                features, int(seed), rows, weights, negative_rows, stats, cp_sat_time, feature_cost
             )
             if body is not None:
                 break
             stats.unlearnable_seeds += 1
         if body is None:
-            open_bags.pop(0)
+            is_open[first] = False
             stats.unexplained_bags += 1
             continue
-        covered_rows = holds(features, rows, body)
-        covered = set(owner[covered_rows].tolist())
-        support = float(sum(bag_weights[i] for i in covered))
+        covered = np.unique(owner[holds(features, rows, body)])
+        support = float(bag_weights[covered].sum())
         if support < min_support:
-            open_bags.pop(0)
+            is_open[first] = False
             stats.unexplained_bags += 1
             continue
         learned.append(Conjunction(body, support))
-        open_bags = [i for i in open_bags if i not in covered]
+        is_open[covered] = False
     return learned, stats
 
 
-def _fit(features, seed, rows, weights, negative, stats, cp_sat_time, feature_cost):
+def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, feature_cost):
     active = features.active(seed)
     cost = np.ones(len(active)) if feature_cost is None else feature_cost[active]
     present = features.values(rows, active)  # positives x seed features
@@ -145,7 +152,7 @@ def _fit(features, seed, rows, weights, negative, stats, cp_sat_time, feature_co
     totals = features.totals()[active].astype(np.float64)
     anchor_at = int(np.argmax(coverage / (totals + 1.0) ** ANCHOR_RARITY))
     anchor = int(active[anchor_at])
-    near = features.rows_with(anchor, among=np.flatnonzero(negative))
+    near = features.rows_with(anchor, among=negative_rows)
     missing_n = ~features.values(near, active)
     if len(near) and (~missing_n.any(axis=1)).any():
         return None  # a negative has every feature of the seed: nothing separates them
