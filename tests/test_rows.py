@@ -1,0 +1,80 @@
+import numpy as np
+from schemalang.solver.rows import OUTSIDE_TYPE, RowStore, Window
+
+# a 1 x 4 world with attributes [empty, a, b]
+EMPTY, A, B = 0, 1, 2
+
+
+def world(*cells: str) -> np.ndarray:
+    state = np.zeros((3, 1, len(cells)), dtype=bool)
+    for col, cell in enumerate(cells):
+        state[{"-": EMPTY, "a": A, "b": B}[cell], 0, col] = True
+    return state
+
+
+def store() -> RowStore:
+    return RowStore(3, np.zeros(3, dtype=bool), Window(radius=1), full_every=1)
+
+
+def test_window_shape_with_arms():
+    drow, dcol = Window(radius=1, arm_x=3, arm_y=2).offsets()
+    cells = set(zip(drow.tolist(), dcol.tolist(), strict=True))
+    assert len(cells) == 9 + 4 + 2
+    assert {(0, 3), (0, -3), (2, 0), (-2, 0)} <= cells and (1, 2) not in cells
+    assert Window(radius=1, arm_x=3).reach == 3
+
+
+def test_identical_rows_merge_and_count_their_outcomes():
+    rows = store()
+    rows.start_episode(world("a", "-", "-", "-"))
+    for _ in range(3):  # the same transition three times (each time from the same frame)
+        rows.start_episode(world("a", "-", "-", "-"))
+        rows.add(0, world("-", "a", "-", "-"), 0)
+    data = rows.dataset()
+    assert data.transitions == 3 and data.occurrences == 12
+    assert data.n_rows == 4  # four distinct windows, each seen three times
+    assert data.outcome_count.sum() == 12
+    label, clear, contradictory = data.labels(A)
+    centre_has_a = data.current(A)
+    assert contradictory == 0 and clear.all()
+    assert label.sum() == 1 and not label[centre_has_a].any()  # a moved away from its cell
+
+
+def test_contradictions_take_the_majority_and_ties_are_dropped():
+    rows = store()
+    outcomes = [world("-", "a", "-", "-")] * 2 + [world("a", "-", "-", "-")]
+    for next_state in outcomes:
+        rows.start_episode(world("a", "-", "-", "-"))
+        rows.add(0, next_state, 0)
+    rows.start_episode(world("-", "-", "b", "-"))
+    rows.add(1, world("-", "-", "b", "-"), 0)
+    rows.start_episode(world("-", "-", "b", "-"))
+    rows.add(1, world("-", "-", "-", "b"), 0)
+    data = rows.dataset()
+    label, clear, contradictory = data.labels(A)
+    centre_a = np.flatnonzero(data.current(A))
+    # a left its cell twice and stayed once: the majority label is "off", and it is clear
+    assert len(centre_a) == 1 and clear[centre_a[0]] and not label[centre_a[0]]
+    _, clear_b, contradictory_b = data.labels(B)
+    b_rows = np.flatnonzero(data.current(B))
+    assert not clear_b[b_rows].any()  # one "stays", one "moves": a tie, dropped
+    assert contradictory >= 1 and contradictory_b >= 1
+
+
+def test_unpredictable_steps_make_no_rows_and_are_counted():
+    rows = store()
+    rows.start_episode(world("a", "-", "-", "-"))
+    rows.add(0, world("-", "-", "-", "a"), 0, predictable=False)
+    rows.add(0, world("-", "-", "a", "-"), 0)
+    data = rows.dataset()
+    assert data.excluded_steps == 1 and data.transitions == 1
+
+
+def test_beyond_the_screen_is_its_own_cell_type():
+    rows = store()
+    rows.start_episode(world("a", "-", "-", "-"))
+    rows.add(0, world("a", "-", "-", "-"), 1)
+    data = rows.dataset()
+    assert (data.windows == OUTSIDE_TYPE).any()  # the top and bottom rows, and the row's ends
+    assert not data.type_attrs[OUTSIDE_TYPE].any()
+    assert data.step_rewards.tolist() == [1] and len(data.bags) == 1
