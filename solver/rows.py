@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
+TYPE_SPACE = 1 << 16  # cell types are uint16
+MERGE_EVERY = 500  # transitions between merges of the outcome counts
 
 
 @dataclass
@@ -115,7 +117,10 @@ class RowStore:
         self._row_ids: dict[bytes, int] = {}
         self._windows: list[np.ndarray] = []
         self._actions: list[int] = []
-        self._outcomes: list[np.ndarray] = []  # (row, next type) pairs, one per occurrence
+        # outcomes as keys row * TYPE_SPACE + next type: recent ones raw, older ones merged
+        self._recent: list[np.ndarray] = []
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._counts = np.zeros(0, dtype=np.int64)
         self.bags: list[np.ndarray] = []  # per step: the rows it made
         self.step_rewards: list[int] = []
         self.transitions = 0
@@ -162,14 +167,28 @@ class RowStore:
             if changed_cells.size:
                 cells = np.union1d(cells, changed_cells)
         row_ids = self._rows(grid, cells, action)
-        pairs = np.stack([row_ids, next_grid.ravel()[cells].astype(np.int64)], axis=1)
-        self._outcomes.append(pairs.astype(np.int32))
+        self._recent.append(row_ids * TYPE_SPACE + next_grid.ravel()[cells].astype(np.int64))
+        if len(self._recent) >= MERGE_EVERY:
+            self._merge()
         self.bags.append(np.unique(row_ids).astype(np.int32))
         self.step_rewards.append(int(np.sign(reward)))
         self.transitions += 1
         self.occurrences += len(cells)
         self._changed_before = changed_cells
         self._grid, self._state = next_grid, next_state
+
+    def _merge(self) -> None:
+        """Fold the recent outcomes into the (key, count) table: memory stays ~ distinct pairs."""
+        if not self._recent:
+            return
+        keys = np.concatenate([self._keys, *self._recent])
+        counts = np.concatenate([self._counts, np.ones(len(keys) - len(self._keys), np.int64)])
+        self._recent = []
+        unique, inverse = np.unique(keys, return_inverse=True)
+        self._keys = unique
+        self._counts = np.bincount(inverse.ravel(), weights=counts, minlength=len(unique)).astype(
+            np.int64
+        )
 
     def _near(self, flat_cells: np.ndarray, h: int, w: int) -> np.ndarray:
         if flat_cells.size == 0:
@@ -211,15 +230,14 @@ class RowStore:
 
     # ------------------------------------------------------------------ results
     def dataset(self) -> Dataset:
-        outcomes = np.concatenate(self._outcomes) if self._outcomes else np.zeros((0, 2), np.int32)
-        outcomes = outcomes.astype(np.int64)
-        pairs, counts = np.unique(outcomes, axis=0, return_counts=True)
+        self._merge()
+        rows_of, types_of = np.divmod(self._keys, TYPE_SPACE)
         return Dataset(
             windows=np.array(self._windows, dtype=np.uint16).reshape(-1, self.window_size),
             actions=np.array(self._actions, dtype=np.int64),
-            outcome_row=pairs[:, 0] if len(pairs) else np.zeros(0, np.int64),
-            outcome_type=pairs[:, 1] if len(pairs) else np.zeros(0, np.int64),
-            outcome_count=counts,
+            outcome_row=rows_of,
+            outcome_type=types_of,
+            outcome_count=self._counts.copy(),
             type_attrs=self.types.matrix(),
             window=self.window,
             bags=self.bags,
