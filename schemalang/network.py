@@ -106,9 +106,16 @@ class Network:
     def fire(self, state: np.ndarray, action: int | str | None) -> Firing:
         """Every (schema, target cell) whose body holds in ``state`` under ``action``."""
         self._check_state(state)
-        n_attr, height, width = state.shape
         a = self.action_id(action)
-        live = np.flatnonzero((self.action == -1) | (self.action == a))
+        return self.fire_schemas(state, np.flatnonzero((self.action == -1) | (self.action == a)))
+
+    def fire_schemas(self, state: np.ndarray, live: np.ndarray) -> Firing:
+        """Every grounding of the schemas ``live`` whose literals hold in ``state``.
+
+        Action literals are not looked at: the caller picks the schemas an action allows
+        (the planner's forward pass fires all of them on the "may be true" state).
+        """
+        n_attr, height, width = state.shape
         if live.size == 0:
             empty = np.zeros(0, dtype=np.int64)
             return Firing(empty, empty, empty)

@@ -1,0 +1,172 @@
+"""CNF for an unrolled network, emitted lazily: only the cone of influence of what is queried.
+
+Every gate is a full equivalence (Tseitin), so unit propagation alone simulates the world once
+the actions are fixed (DESIGN §7):
+
+    g  <-> AND(literals, action)            one binary per literal, one long clause
+    st <-> x(t) AND NOT OR(P)               binaries, one long clause (x(t) may be constant true)
+    x' <-> st OR OR(H)                      binaries, the explanatory frame axiom
+    r  <-> OR(reward groundings)
+    exactly one action per step
+
+A variable's defining clauses do not depend on the query, so the encoder keeps, per step, which
+gates it has emitted and, asked for new targets, walks back only through gates not yet emitted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from schemalang.solver.unroll import Step, Unrolled, prev_vars, take
+
+Clause = list[int]
+
+
+def _strip(matrix: np.ndarray) -> list[Clause]:
+    """Rows of a zero-padded clause matrix as clauses (zeros dropped)."""
+    return [[v for v in row if v] for row in matrix.tolist()]
+
+
+def _pairs(a: np.ndarray, b: np.ndarray) -> list[Clause]:
+    return np.stack((a, b), axis=1).tolist() if a.size else []
+
+
+def _members(ptr: np.ndarray, idx: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For CSR (ptr, idx), the (row position, member) pairs of ``rows``."""
+    counts = ptr[rows + 1] - ptr[rows]
+    owner = np.repeat(np.arange(rows.size), counts)
+    starts = np.repeat(ptr[rows] - np.cumsum(counts) + counts, counts)
+    return owner, idx[starts + np.arange(owner.size)] if owner.size else idx[:0]
+
+
+def _padded(owner: np.ndarray, values: np.ndarray, n_rows: int) -> np.ndarray:
+    """Values grouped by owner into a zero-padded (n_rows, max count) matrix."""
+    counts = np.bincount(owner, minlength=n_rows)
+    width = int(counts.max()) if counts.size else 0
+    out = np.zeros((n_rows, width), dtype=np.int64)
+    if owner.size:
+        order = np.argsort(owner, kind="stable")
+        start = np.cumsum(counts) - counts
+        slot = np.arange(owner.size) - np.repeat(start, counts)
+        out[owner[order], slot] = values[order]
+    return out
+
+
+class Encoder:
+    """Emits the clauses of ``unrolled`` that queried variables depend on, each gate once."""
+
+    def __init__(self, unrolled: Unrolled, sink: Callable[[list[Clause]], None]):
+        self.u = unrolled
+        self.sink = sink
+        self.n_clauses = 0
+        steps = unrolled.steps
+        self._g_done = [np.zeros(s.g_var.size, dtype=bool) for s in steps]
+        self._x_done = [np.zeros(layer.unknown.size, dtype=bool) for layer in unrolled.layers]
+        self._r_done = [np.zeros(len(s.reward_var), dtype=bool) for s in steps]
+        self._actions_done = np.zeros(len(steps), dtype=bool)
+
+    def _emit(self, clauses: list[Clause]) -> None:
+        if clauses:
+            self.n_clauses += len(clauses)
+            self.sink(clauses)
+
+    # ------------------------------------------------------------------ public
+    def actions_upto(self, horizon: int) -> None:
+        """Exactly one action per step for steps 0..horizon-1."""
+        for t in np.flatnonzero(~self._actions_done[:horizon]):
+            acts = self.u.steps[t].actions.tolist()
+            if len(acts) > 1:
+                clauses = [acts] + [[-a, -b] for i, a in enumerate(acts) for b in acts[i + 1 :]]
+                self._emit(clauses)
+            elif acts:
+                self._emit([acts])
+            self._actions_done[t] = True
+
+    def encoded_entries(self, t: int) -> np.ndarray:
+        """Positions (in layer t's unknowns) of the entries whose gates have been emitted."""
+        return np.flatnonzero(self._x_done[t])
+
+    def rewards(self, reward: int, steps: range) -> None:
+        """Define reward ``reward`` at each step in ``steps`` (1-based: after step t-1's action)."""
+        need_x = [np.zeros(layer.unknown.size, dtype=bool) for layer in self.u.layers]
+        need_g = [np.zeros(s.g_var.size, dtype=bool) for s in self.u.steps]
+        latest = 0
+        for t in steps:
+            step = self.u.steps[t - 1]
+            if step.reward_var[reward] > 0 and not self._r_done[t - 1][reward]:
+                need_g[t - 1][step.reward_groundings[reward]] = True
+                latest = max(latest, t)
+        if latest == 0:
+            return
+        self.actions_upto(latest)
+        self._cone(need_x, need_g, latest)
+        for t in steps:
+            step = self.u.steps[t - 1]
+            var = int(step.reward_var[reward])
+            if var > 0 and not self._r_done[t - 1][reward]:
+                members = step.g_var[step.reward_groundings[reward]].tolist()
+                self._emit([[-g, var] for g in members] + [[-var, *members]])
+                self._r_done[t - 1][reward] = True
+
+    # ------------------------------------------------------------------ the cone
+    def _cone(self, need_x: list[np.ndarray], need_g: list[np.ndarray], latest: int) -> None:
+        """Walk back from step ``latest``, marking and emitting every gate not yet emitted."""
+        for t in range(latest, 0, -1):
+            step = self.u.steps[t - 1]
+            x_new = np.flatnonzero(need_x[t] & ~self._x_done[t])
+            if x_new.size:
+                _, p = _members(step.p_ptr, step.p_idx, x_new)
+                _, h = _members(step.h_ptr, step.h_idx, x_new)
+                need_g[t - 1][p] = True
+                need_g[t - 1][h] = True
+                prev = step.prev[x_new]
+                need_x[t - 1][prev[prev >= 0]] = True
+            g_new = np.flatnonzero(need_g[t - 1] & ~self._g_done[t - 1])
+            if g_new.size:
+                lits = step.g_lits[g_new]
+                need_x[t - 1][lits[lits >= 0]] = True
+            self._emit_groundings(t - 1, g_new)
+            self._emit_entries(t - 1, x_new)
+            self._g_done[t - 1][g_new] = True
+            self._x_done[t][x_new] = True
+
+    def _emit_groundings(self, t: int, g: np.ndarray) -> None:
+        if not g.size:
+            return
+        step: Step = self.u.steps[t]
+        layer_var = self.u.layers[t].var
+        lits = step.g_lits[g]
+        body = take(layer_var, lits)
+        act_var = take(step.actions, step.g_action[g])
+        body = np.concatenate((body, act_var[:, None]), axis=1)
+        gate = step.g_var[g]
+        rows, cols = np.nonzero(body)
+        self._emit(_pairs(-gate[rows], body[rows, cols]))
+        self._emit(_strip(np.concatenate((gate[:, None], -body), axis=1)))
+
+    def _emit_entries(self, t: int, x: np.ndarray) -> None:
+        """Stay and successor gates of layer t+1's entries ``x``."""
+        if not x.size:
+            return
+        step: Step = self.u.steps[t]
+        x_var = self.u.layers[t + 1].var[x]
+        stay = step.stay[x]
+        prev_var = prev_vars(step, self.u.layers[t].var)[x]
+        p_owner, p = _members(step.p_ptr, step.p_idx, x)
+        h_owner, h = _members(step.h_ptr, step.h_idx, x)
+        p_var, h_var = step.g_var[p], step.g_var[h]
+        # stay <-> prev AND NOT OR(P), only where stay is its own variable
+        own = (stay > 0) & (stay != prev_var)
+        own_p = own[p_owner]
+        clauses = _pairs(-stay[own & (prev_var > 0)], prev_var[own & (prev_var > 0)])
+        clauses += _pairs(-stay[p_owner[own_p]], -p_var[own_p])
+        long_p = _padded(p_owner[own_p], p_var[own_p], x.size)[own]
+        clauses += _strip(np.concatenate((stay[own, None], -prev_var[own, None], long_p), axis=1))
+        # x' <-> stay OR OR(H)
+        clauses += _pairs(-h_var, x_var[h_owner])
+        has_stay = stay > 0
+        clauses += _pairs(-stay[has_stay], x_var[has_stay])
+        long_h = _padded(h_owner, h_var, x.size)
+        clauses += _strip(np.concatenate((-x_var[:, None], stay[:, None], long_h), axis=1))
+        self._emit(clauses)

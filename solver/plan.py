@@ -1,0 +1,431 @@
+"""Planning queries on a schema network: exact answers by SAT over the unrolled network.
+
+``Planner`` is built once from a compiled network and asked many times. Each observed state
+becomes a :class:`Problem` (the forward pass, one incremental solver, the encoder); the queries
+are its methods, and each returns a :class:`PlanResult`:
+
+- :meth:`Problem.earliest` — the soonest step at which a positive reward can happen, and how;
+- :meth:`Problem.fewest_penalties` — keeping that reward, the plan with the fewest penalty steps
+  in the horizon (a totalizer and assumptions in the same solver);
+- :meth:`Problem.avoid_earliest_penalties` — no reward reachable: avoid penalties earliest first;
+- :meth:`Problem.decide` — the paper's procedure built from the three.
+
+Rewards happen "at step t" when the network predicts them from the state after t-1 actions, so a
+plan reaching step t has t actions.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from pysat.card import ITotalizer
+from schemalang.solver.encode import Encoder
+from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
+from schemalang.solver.unroll import Unrolled, prev_vars, unroll
+
+from schemalang.network import Network
+
+
+class Status(enum.Enum):
+    REACHABLE = "reachable"
+    UNREACHABLE = "unreachable"
+    TIMEOUT = "timeout"
+
+
+@dataclass
+class Stats:
+    """What a query cost; clause counts before folding, after folding, and as emitted."""
+
+    horizon: int = 0
+    variables: int = 0
+    clauses_naive: int = 0
+    clauses_folded: int = 0
+    clauses_emitted: int = 0
+    unroll_time: float = 0.0
+    encode_time: float = 0.0
+    solve_time: float = 0.0
+    solver_calls: int = 0
+    solver: str = ""
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class PlanResult:
+    """An answer: the status, the step the goal is met (if any), the actions and what it costs.
+
+    ``complete`` is false when the time budget cut an optimisation short: the plan is then the
+    best one found so far (it still reaches ``step``), not a proven optimum.
+    """
+
+    status: Status
+    step: int | None = None
+    actions: tuple[str, ...] = ()
+    penalties: tuple[int, ...] = ()  # steps at which the plan takes a penalty
+    unavoidable: tuple[int, ...] = ()  # steps whose penalty no plan avoids (forward pass)
+    earliest_possible: int | None = None  # the forward pass's lower bound on the reward step
+    complete: bool = True
+    stats: Stats = field(default_factory=Stats)
+
+    @property
+    def reachable(self) -> bool:
+        return self.status is Status.REACHABLE
+
+    def as_dict(self) -> dict:
+        return {
+            "status": self.status.value,
+            "step": self.step,
+            "actions": list(self.actions),
+            "penalties": list(self.penalties),
+            "unavoidable": list(self.unavoidable),
+            "earliest_possible": self.earliest_possible,
+            "complete": self.complete,
+            "stats": self.stats.as_dict(),
+        }
+
+
+class _Deadline:
+    def __init__(self, seconds: float | None):
+        self.end = None if seconds is None else time.perf_counter() + seconds
+
+    def left(self) -> float | None:
+        return None if self.end is None else max(0.0, self.end - time.perf_counter())
+
+    @property
+    def passed(self) -> bool:
+        return self.end is not None and time.perf_counter() >= self.end
+
+
+class Problem:
+    """One observed state unrolled for a horizon, with its own incremental solver."""
+
+    def __init__(self, network: Network, state: np.ndarray, horizon: int, solver: str):
+        if horizon < 1:
+            raise ValueError("the horizon must be at least 1")
+        start = time.perf_counter()
+        self.network = network
+        self.horizon = horizon
+        self.unrolled: Unrolled = unroll(network, state, horizon)
+        self.state = state
+        self.stats = Stats(
+            horizon=horizon, solver=solver, clauses_naive=self.unrolled.naive_clauses
+        )
+        self.stats.unroll_time = time.perf_counter() - start
+        self.sat = SatSolver(solver)
+        self._record: list[list[int]] | None = None
+        self.encoder = Encoder(self.unrolled, self._sink)
+        self.top = self.unrolled.top
+        values = network.reward_values
+        self.positive = np.flatnonzero(values > 0)
+        self.negative = np.flatnonzero(values < 0)
+        self._goal: dict[int, int] = {}  # step -> cumulative "a positive reward by then"
+        self._penalty: dict[int, int] = {}  # step -> "a penalty at this step" (0 = impossible)
+        self.stats.clauses_folded = self._folded_clauses()
+
+    def __enter__(self) -> Problem:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.sat.close()
+
+    # ------------------------------------------------------------------ encoding
+    def _sink(self, clauses: list[list[int]]) -> None:
+        if self._record is not None:
+            self._record.extend(clauses)
+        self.sat.add(clauses)
+
+    def record_clauses(self) -> None:
+        """Keep a copy of every clause from now on (for DIMACS export); call before querying."""
+        if self._record is None:
+            self._record = []
+
+    def _new_var(self) -> int:
+        self.top += 1
+        return self.top
+
+    def _timed_encode(self, fn, *args):
+        start = time.perf_counter()
+        try:
+            return fn(*args)
+        finally:
+            self.stats.encode_time += time.perf_counter() - start
+
+    def _reward_literals(self, rewards: np.ndarray, t: int) -> tuple[bool, list[int]]:
+        """(certain, unknown variables) of "one of ``rewards`` happens at step t"."""
+        codes = self.unrolled.steps[t - 1].reward_var[rewards]
+        return bool((codes == -2).any()), [int(v) for v in codes if v > 0]
+
+    def goal(self, t: int) -> int:
+        """The literal "a positive reward at some step 1..t" (encoded on first use)."""
+        for s in range(1, t + 1):
+            if s in self._goal:
+                continue
+            self._timed_encode(self._define_goal, s)
+        return self._goal[t]
+
+    def _define_goal(self, s: int) -> None:
+        for r in self.positive:
+            self.encoder.rewards(int(r), range(s, s + 1))
+        certain, lits = self._reward_literals(self.positive, s)
+        g = self._new_var()
+        members = lits + ([self._goal[s - 1]] if s > 1 else [])
+        clauses = [[-m, g] for m in members] + ([[g]] if certain else [[-g, *members]])
+        self._sink(clauses)
+        self._goal[s] = g
+
+    def penalty(self, t: int) -> int:
+        """The literal "a penalty at step t"; 0 if none can happen, and -1 if one must."""
+        if t not in self._penalty:
+            self._penalty[t] = self._timed_encode(self._define_penalty, t)
+        return self._penalty[t]
+
+    def _define_penalty(self, t: int) -> int:
+        certain, lits = self._reward_literals(self.negative, t)
+        if certain:
+            return -1
+        if not lits:
+            return 0
+        for r in self.negative:
+            self.encoder.rewards(int(r), range(t, t + 1))
+        if len(lits) == 1:
+            return lits[0]
+        p = self._new_var()
+        self._sink([[-m, p] for m in lits] + [[-p, *lits]])
+        return p
+
+    def _folded_clauses(self) -> int:
+        """Clauses of the whole unrolled network after folding (as if every gate were emitted)."""
+        total = 0
+        n_act = len(self.network.actions)
+        for t, step in enumerate(self.unrolled.steps):
+            total += 1 + n_act * (n_act - 1) // 2 if n_act else 0
+            lits = int((step.g_lits >= 0).sum()) + int((step.g_action >= 0).sum())
+            total += lits + step.g_var.size
+            prev_var = prev_vars(step, self.unrolled.layers[t].var)
+            own = (step.stay > 0) & (step.stay != prev_var)
+            n_p = np.diff(step.p_ptr)
+            total += int((own & (prev_var > 0)).sum()) + int(n_p[own].sum()) + int(own.sum())
+            total += step.h_idx.size + int((step.stay > 0).sum()) + step.stay.size
+            total += sum(g.size + 1 for g in step.reward_groundings if g.size)
+        return total
+
+    # ------------------------------------------------------------------ reading models
+    def _actions(self, steps: int) -> tuple[str, ...]:
+        true = self.sat.true_set()
+        names = self.network.actions
+        plan = []
+        for step in self.unrolled.steps[:steps]:
+            chosen = [i for i, v in enumerate(step.actions.tolist()) if v in true]
+            plan.append(names[chosen[0]] if chosen else names[0])
+        return tuple(plan)
+
+    def model_entries(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """Layer t's encoded unknown entries (flat ``attribute*cells + cell``) and their values
+        in the last model: what the solver imagines; the rest is decided or irrelevant."""
+        layer = self.unrolled.layers[t]
+        encoded = self.encoder.encoded_entries(t)
+        true = self.sat.true_set()
+        values = np.array([v in true for v in layer.var[encoded].tolist()], dtype=bool)
+        return layer.unknown[encoded], values
+
+    def _penalties_in_model(self, upto: int) -> tuple[int, ...]:
+        true = self.sat.true_set()
+        return tuple(
+            t for t in range(1, upto + 1) if self.penalty(t) == -1 or self.penalty(t) in true
+        )
+
+    def _finish(self, result: PlanResult) -> PlanResult:
+        stats = replace(self.stats)
+        stats.variables = self.top
+        stats.clauses_emitted = self.sat.n_clauses
+        stats.solve_time = self.sat.solve_time
+        stats.solver_calls = self.sat.calls
+        result.stats = stats
+        return result
+
+    def earliest_possible(self) -> int | None:
+        """The forward pass's earliest step with a possible positive reward (a lower bound)."""
+        for t, step in enumerate(self.unrolled.steps, start=1):
+            if (step.reward_var[self.positive] != -1).any():
+                return t
+        return None
+
+    # ------------------------------------------------------------------ queries
+    def earliest(self, timeout: float | None = None) -> PlanResult:
+        """The soonest step at which a positive reward can happen within the horizon."""
+        return self._earliest(_Deadline(timeout))
+
+    def _earliest(self, deadline: _Deadline) -> PlanResult:
+        bound = self.earliest_possible()
+        if bound is None:
+            return self._finish(PlanResult(Status.UNREACHABLE))
+        for h in range(bound, self.horizon + 1):
+            answer = self.sat.solve([self.goal(h)], deadline.left())
+            if answer is None:
+                return self._finish(PlanResult(Status.TIMEOUT, earliest_possible=bound))
+            if answer:
+                actions = self._actions(h)
+                return self._finish(
+                    PlanResult(Status.REACHABLE, step=h, actions=actions, earliest_possible=bound)
+                )
+        return self._finish(PlanResult(Status.UNREACHABLE, earliest_possible=bound))
+
+    def fewest_penalties(self, step: int | None = None, timeout: float | None = None) -> PlanResult:
+        """A plan with the fewest penalty steps in the horizon, with a positive reward by ``step``.
+
+        ``step`` None means no reward is required. The search tightens a totalizer bound after
+        each plan found; out of time, the best plan so far comes back with ``complete`` false.
+        """
+        return self._fewest(step, _Deadline(timeout))
+
+    def _fewest(self, step: int | None, deadline: _Deadline) -> PlanResult:
+        base = [self.goal(step)] if step is not None else []
+        lits = [self.penalty(t) for t in range(1, self.horizon + 1)]
+        unavoidable = tuple(t for t, p in enumerate(lits, start=1) if p == -1)
+        free = [p for p in lits if p > 0]
+        status = Status.REACHABLE if step is not None else Status.UNREACHABLE
+        answer = self.sat.solve(base, deadline.left())
+        if answer is None:
+            return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
+        if not answer:  # the required reward is not reachable by `step`
+            return self._finish(PlanResult(Status.UNREACHABLE, unavoidable=unavoidable))
+        best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+        complete = True
+        if free:
+            totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.top)
+            self.top = totalizer.top_id
+            self._sink(totalizer.cnf.clauses)
+            while len(best[1]) > len(unavoidable):
+                k = len(best[1]) - len(unavoidable)  # penalties taken that might be avoided
+                answer = self.sat.solve([*base, -totalizer.rhs[k - 1]], deadline.left())
+                if answer is None:
+                    complete = False
+                    break
+                if not answer:
+                    break
+                best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+            totalizer.delete()
+        return self._finish(
+            PlanResult(
+                status,
+                step=step,
+                actions=best[0],
+                penalties=best[1],
+                unavoidable=unavoidable,
+                complete=complete,
+            )
+        )
+
+    def avoid_earliest_penalties(self, timeout: float | None = None) -> PlanResult:
+        """No reward wanted: avoid the earliest penalty, then the next one, and so on."""
+        return self._avoid_earliest(_Deadline(timeout))
+
+    def _avoid_earliest(self, deadline: _Deadline) -> PlanResult:
+        penalties = [self.penalty(t) for t in range(1, self.horizon + 1)]
+        unavoidable = tuple(t for t, p in enumerate(penalties, start=1) if p == -1)
+        answer = self.sat.solve([], deadline.left())
+        if not answer:  # None: out of time; False cannot happen (some action sequence exists)
+            return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
+        best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+        kept: list[int] = []
+        complete = True
+        for p in penalties:
+            if p <= 0:
+                continue
+            answer = self.sat.solve([*kept, -p], deadline.left())
+            if answer is None:
+                complete = False
+                break
+            if answer:
+                kept.append(-p)
+                best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+        return self._finish(
+            PlanResult(
+                Status.UNREACHABLE,
+                actions=best[0],
+                penalties=best[1],
+                unavoidable=unavoidable,
+                complete=complete,
+            )
+        )
+
+    def decide(self, timeout: float | None = None) -> PlanResult:
+        """The paper's planning step: soonest positive reward, then fewest penalties keeping it;
+        with no positive reward in reach, avoid the earliest penalties."""
+        deadline = _Deadline(timeout)
+        first = self._earliest(deadline)
+        if first.status is Status.TIMEOUT:
+            return first
+        if first.reachable:
+            if not self.negative.size:
+                return first
+            kept = self._fewest(first.step, deadline)
+            if kept.status is Status.TIMEOUT:  # keep the reward plan found, marked incomplete
+                first.complete = False
+                return self._finish(first)
+            kept.earliest_possible = first.earliest_possible
+            return kept
+        if not self.negative.size:
+            return first
+        avoided = self._avoid_earliest(deadline)
+        if avoided.status is Status.TIMEOUT:
+            return avoided
+        avoided.earliest_possible = first.earliest_possible
+        return avoided
+
+    # ------------------------------------------------------------------ export
+    def dimacs(self, horizon: int | None = None) -> str:
+        """The CNF of "a positive reward by ``horizon``" (default: the whole horizon) as DIMACS.
+
+        Satisfiable exactly when :meth:`earliest` finds a reward at or before that step.
+        """
+        h = self.horizon if horizon is None else horizon
+        if self._record is None:
+            raise RuntimeError("call record_clauses() before the first query to export DIMACS")
+        if self.earliest_possible() is None or self.earliest_possible() > h:
+            clauses = [*self._record, [1], [-1]]  # the forward pass proved it impossible
+        else:
+            clauses = [*self._record, [self.goal(h)]]
+        lines = [f"p cnf {self.top} {len(clauses)}"]
+        lines += [" ".join(map(str, c)) + " 0" for c in clauses]
+        return "\n".join(lines) + "\n"
+
+
+class Planner:
+    """Planning on one network; each query grounds the observed state afresh."""
+
+    def __init__(self, network: Network, *, horizon: int = 50, solver: str = DEFAULT_SOLVER):
+        SatSolver(solver).close()  # refuse a bad solver name now, not at the first query
+        self.network = network
+        self.horizon = horizon
+        self.solver = solver
+
+    def problem(self, state: np.ndarray, horizon: int | None = None) -> Problem:
+        """The state unrolled for ``horizon`` steps; use it as a context manager."""
+        return Problem(self.network, state, horizon or self.horizon, self.solver)
+
+    def earliest(self, state, horizon: int | None = None, timeout: float | None = None):
+        """The soonest reachable positive reward from ``state``."""
+        with self.problem(state, horizon) as problem:
+            return problem.earliest(timeout)
+
+    def decide(self, state, horizon: int | None = None, timeout: float | None = None):
+        """The paper's planning step from ``state`` (see :meth:`Problem.decide`)."""
+        with self.problem(state, horizon) as problem:
+            return problem.decide(timeout)
+
+    def imagine(self, state: np.ndarray, actions) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The network's rollout of ``actions`` from ``state``: states and rewards per step."""
+        states, rewards = [state], []
+        for action in actions:
+            nxt, rew = self.network.predict(states[-1], action)
+            states.append(nxt)
+            rewards.append(rew)
+        return states, rewards

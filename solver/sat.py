@@ -1,0 +1,103 @@
+"""A CDCL solver from python-sat, with a wall-clock budget on every call.
+
+Only solvers that honour assumptions and can be interrupted are offered: Kissat silently ignores
+assumptions in python-sat, and Lingeling cannot be interrupted (research/solvers.md §2).
+"""
+
+from __future__ import annotations
+
+import gc
+import threading
+import time
+from collections.abc import Iterable
+
+from pysat.solvers import Solver, SolverNames
+
+from schemalang.errors import UsageError
+
+DEFAULT_SOLVER = "g4"
+_REFUSED = {"kissat404": "ignores assumptions", "lingeling": "cannot be interrupted"}
+_REFUSED |= {"ergo": "is not a CDCL solver with assumptions"}
+
+
+SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
+SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
+
+
+def solver_names() -> list[str]:
+    """The short names accepted by :class:`SatSolver` (any python-sat alias works too)."""
+    return list(SOLVERS)
+
+
+def canonical_name(name: str) -> str:
+    for family, aliases in vars(SolverNames).items():
+        if not family.startswith("_") and name in aliases:
+            if family in _REFUSED:
+                raise UsageError(f"solver {name!r} {_REFUSED[family]}; pick another")
+            return name
+    raise UsageError(f"unknown solver {name!r} (known: {', '.join(solver_names())})")
+
+
+class SatSolver:
+    """An incremental solver; a context manager like pysat's, with budgets in seconds."""
+
+    def __init__(self, name: str = DEFAULT_SOLVER):
+        self.name = canonical_name(name)
+        self._solver = Solver(name=self.name)
+        self.calls = 0
+        self.solve_time = 0.0
+        self.n_clauses = 0
+        self._model: set[int] | None = None
+
+    def __enter__(self) -> SatSolver:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._solver is not None:
+            self._solver.delete()
+            self._solver = None
+
+    def add(self, clauses: Iterable[list[int]]) -> None:
+        """Add clauses in bulk (the collector is paused: it dominates large builds)."""
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            add = self._solver.add_clause
+            n = 0
+            for clause in clauses:
+                add(clause)
+                n += 1
+            self.n_clauses += n
+        finally:
+            if enabled:
+                gc.enable()
+
+    def solve(self, assumptions: list[int], budget: float | None = None) -> bool | None:
+        """True (sat), False (unsat) or None when the budget ran out first."""
+        self.calls += 1
+        self._model = None
+        start = time.perf_counter()
+        try:
+            if budget is None:
+                return self._solver.solve(assumptions=assumptions)
+            if budget <= 0:
+                return None
+            timer = threading.Timer(budget, self._solver.interrupt)
+            timer.start()
+            try:
+                answer = self._solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
+            finally:
+                timer.cancel()
+                self._solver.clear_interrupt()
+            return answer
+        finally:
+            self.solve_time += time.perf_counter() - start
+
+    def true_set(self) -> set[int]:
+        """The variables true in the last model."""
+        if self._model is None:
+            self._model = {v for v in self._solver.get_model() if v > 0}
+        return self._model

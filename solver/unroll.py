@@ -1,0 +1,244 @@
+"""The schema network unrolled over a horizon from an observed state, with what is decided folded.
+
+The forward pass is the paper's max-product pass with 0/1 factors, which is ternary (0/1/unknown)
+simulation with the actions unknown (DESIGN §7). A state is kept as ``must`` (true whatever the
+actions) plus the sorted flat indices of the entries that are unknown; everything else is false.
+Because every literal is positive, a schema *may* fire where its body holds in the "may be true"
+state (any action) and *must* fire where its body holds in the ``must`` state and it names no
+action. Only the groundings and entries left unknown get SAT variables; their gates are recorded
+here, per step, as index arrays that :mod:`solver.encode` turns into clauses.
+
+Variables have arithmetic ids, allocated step by step: the step's actions, its unknown
+groundings, then the next layer's unknown entries, their "stay" variables and the rewards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
+
+
+@dataclass
+class Layer:
+    """The state at step t: the entries (flat ``attribute*cells + cell``) left unknown."""
+
+    unknown: np.ndarray  # sorted flat indices
+    var: np.ndarray  # SAT variable of each unknown entry
+
+
+@dataclass
+class Step:
+    """The transition from layer t to layer t+1: unknown groundings and the gates they feed."""
+
+    actions: np.ndarray  # one variable per action (empty when the network has none)
+    g_schema: np.ndarray  # schema id of each unknown grounding
+    g_cell: np.ndarray  # its target cell (row * width + col)
+    g_var: np.ndarray  # its gate variable
+    g_action: np.ndarray  # action index it requires, or -1
+    g_lits: np.ndarray  # (n, width): index into layer t's unknown entries, -1 = constant true
+    # layer t+1's unknown entries: previous value (index into layer t, -1 = constant), and
+    # whether that constant is true; stay variable (0 = constant false; prev var if no P)
+    prev: np.ndarray
+    prev_true: np.ndarray
+    stay: np.ndarray
+    # groundings that can switch each entry off (P) and on (H): CSR over layer t+1's entries
+    p_ptr: np.ndarray
+    p_idx: np.ndarray
+    h_ptr: np.ndarray
+    h_idx: np.ndarray
+    # per reward: -1 constant false, -2 constant true, else its variable; and its groundings
+    reward_var: np.ndarray
+    reward_groundings: list[np.ndarray] = field(default_factory=list)
+
+
+@dataclass
+class Unrolled:
+    """Everything the encoder needs for a horizon, plus the forward pass's verdicts."""
+
+    network: Network
+    shape: tuple[int, int, int]
+    layers: list[Layer]
+    steps: list[Step]
+    top: int  # the highest variable id in use
+    naive_clauses: int  # clauses of the full grounding with nothing folded
+    must_final: np.ndarray  # the last layer's definitely-true entries (for trajectories)
+
+    @property
+    def horizon(self) -> int:
+        return len(self.steps)
+
+    def reward_status(self, reward: int) -> np.ndarray:
+        """Per step 1..T: 0 impossible, 1 certain, 2 depends on the actions."""
+        codes = np.array([s.reward_var[reward] for s in self.steps], dtype=np.int64)
+        return np.where(codes == -1, 0, np.where(codes == -2, 1, 2))
+
+
+def take(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``values[index]`` where ``index >= 0``, and 0 where it is -1 (a constant)."""
+    if not values.size:
+        return np.zeros(index.shape, dtype=np.int64)
+    return np.where(index >= 0, values[np.maximum(index, 0)], 0)
+
+
+def prev_vars(step: Step, previous_layer_var: np.ndarray) -> np.ndarray:
+    """Each next-layer entry's previous value as a variable (0 where it was a constant)."""
+    return take(previous_layer_var, step.prev)
+
+
+def _group(keys: np.ndarray, members: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR of ``members`` grouped by ``keys`` in 0..n-1."""
+    order = np.argsort(keys, kind="stable")
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
+    return ptr, members[order]
+
+
+def _naive_clauses_per_step(network: Network, cells: int) -> int:
+    """Clauses one step of the unfolded grounding would have (every schema at every cell)."""
+    n_attr = len(network.attributes)
+    body = network.n_literals + (network.action >= 0)
+    gates = int((body + 1).sum()) * cells
+    kind, head = network.head_kind, network.head_index
+    per_attr = np.bincount(head[kind != REWARD], minlength=n_attr)
+    # stay: (not st or x), one per deactivation, the long one; next: one per activation, two
+    frames = (int(per_attr.sum()) + 5 * n_attr) * cells
+    rewards = int((kind == REWARD).sum()) * cells + len(network.rewards)
+    n_act = len(network.actions)
+    return gates + frames + rewards + 1 + n_act * (n_act - 1) // 2
+
+
+def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
+    """Ground ``network`` for ``horizon`` steps from ``state``, folding what the pass decides."""
+    network._check_state(state)
+    n_attr, height, width = state.shape
+    cells = height * width
+    n_schemas = len(network.schemas)
+    n_act = len(network.actions)
+    all_schemas = np.arange(n_schemas)
+    # with a single action (or none) the action literals are decided too
+    definite = all_schemas if n_act <= 1 else np.flatnonzero(network.action < 0)
+    n_rewards = len(network.rewards)
+    kind, head = network.head_kind, network.head_index
+
+    must = state.copy()
+    flat_must = must.reshape(-1)
+    layer = Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))
+    layers, steps = [layer], []
+    top = 0
+    var_of = np.full(n_attr * cells, -1, dtype=np.int64)  # flat entry -> index in its layer
+    for _t in range(horizon):
+        actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
+        top += n_act
+        may = must.copy()
+        may.reshape(-1)[layer.unknown] = True
+        var_of[layer.unknown] = np.arange(layer.unknown.size)
+        fired_may = network.fire_schemas(may, all_schemas)
+        fired_must = network.fire_schemas(must, definite)
+        key_may = fired_may.schema * cells + fired_may.row * width + fired_may.col
+        key_must = fired_must.schema * cells + fired_must.row * width + fired_must.col
+        certain = np.isin(key_may, key_must, assume_unique=True)
+        g_schema = fired_may.schema[~certain]
+        g_cell = (fired_may.row * width + fired_may.col)[~certain]
+        c_schema = fired_must.schema
+        c_cell = fired_must.row * width + fired_must.col
+
+        # the next layer, sparse: only heads of firings and current unknowns can change
+        def heads(schemas, cell_of, which):
+            sel = kind[schemas] == which
+            return head[schemas[sel]] * cells + cell_of[sel]
+
+        act_may = np.concatenate(
+            (heads(g_schema, g_cell, ACTIVATE), heads(c_schema, c_cell, ACTIVATE))
+        )
+        act_must = heads(c_schema, c_cell, ACTIVATE)
+        deact_may_x = heads(g_schema, g_cell, DEACTIVATE)
+        deact_must = heads(c_schema, c_cell, DEACTIVATE)
+        candidates = np.unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
+        was_must = flat_must[candidates]
+        was_may = was_must | np.isin(candidates, layer.unknown, assume_unique=True)
+        is_act_must = np.isin(candidates, act_must)
+        is_act_may = np.isin(candidates, act_may)
+        is_deact_must = np.isin(candidates, deact_must)
+        is_deact_may = is_deact_must | np.isin(candidates, deact_may_x)
+        now_must = (was_must & ~is_deact_may) | is_act_must
+        now_may = (was_may & ~is_deact_must) | is_act_may
+        next_unknown = candidates[now_may & ~now_must]
+
+        # gates of the unknown groundings: literal entries are definitely true or unknown
+        lit_attr = network.lit_attr[g_schema]
+        rows = (g_cell // width)[:, None] + network.lit_drow[g_schema]
+        cols = (g_cell % width)[:, None] + network.lit_dcol[g_schema]
+        on_screen = (
+            (lit_attr < n_attr) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+        )
+        lit_flat = np.where(on_screen, lit_attr * cells + rows * width + cols, 0)
+        g_lits = np.where(on_screen, var_of[lit_flat], -1)
+        g_lits[on_screen & flat_must[lit_flat]] = -1
+        g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
+        top += g_schema.size
+
+        # the next layer's entries: previous value, stay, and the groundings that feed them
+        n_next = next_unknown.size
+        x_var = np.arange(top + 1, top + 1 + n_next, dtype=np.int64)
+        top += n_next
+        prev_pos = np.searchsorted(layer.unknown, next_unknown)
+        prev_known = prev_pos < layer.unknown.size
+        prev_known[prev_known] = layer.unknown[prev_pos[prev_known]] == next_unknown[prev_known]
+        prev = np.where(prev_known, prev_pos, -1)
+        prev_true = flat_must[next_unknown]
+        g_head = head[g_schema] * cells + g_cell
+        g_kind = kind[g_schema]
+        target = np.searchsorted(next_unknown, g_head)
+        target_ok = target < n_next
+        target_ok[target_ok] = next_unknown[target[target_ok]] == g_head[target_ok]
+        is_p = target_ok & (g_kind == DEACTIVATE)
+        is_h = target_ok & (g_kind == ACTIVATE)
+        p_ptr, p_idx = _group(target[is_p], np.flatnonzero(is_p), n_next)
+        h_ptr, h_idx = _group(target[is_h], np.flatnonzero(is_h), n_next)
+        n_p = np.diff(p_ptr)
+        stay_const_false = ~(prev_known | prev_true) | np.isin(next_unknown, deact_must)
+        needs_var = ~stay_const_false & ~(prev_known & (n_p == 0))
+        stay = np.zeros(n_next, dtype=np.int64)
+        stay[needs_var] = np.arange(top + 1, top + 1 + int(needs_var.sum()))
+        top += int(needs_var.sum())
+        alias = ~stay_const_false & prev_known & (n_p == 0)
+        stay[alias] = layer.var[prev[alias]]
+
+        reward_var = np.full(n_rewards, -1, dtype=np.int64)
+        reward_groundings = []
+        for r in range(n_rewards):
+            mine = np.flatnonzero((g_kind == REWARD) & (head[g_schema] == r))
+            reward_groundings.append(mine)
+            if np.any((kind[c_schema] == REWARD) & (head[c_schema] == r)):
+                reward_var[r] = -2
+            elif mine.size:
+                top += 1
+                reward_var[r] = top
+        steps.append(
+            Step(
+                actions=actions,
+                g_schema=g_schema,
+                g_cell=g_cell,
+                g_var=g_var,
+                g_action=network.action[g_schema],
+                g_lits=g_lits,
+                prev=prev,
+                prev_true=prev_true,
+                stay=stay,
+                p_ptr=p_ptr,
+                p_idx=p_idx,
+                h_ptr=h_ptr,
+                h_idx=h_idx,
+                reward_var=reward_var,
+                reward_groundings=reward_groundings,
+            )
+        )
+        var_of[layer.unknown] = -1
+        flat_must[candidates] = now_must
+        layer = Layer(next_unknown, x_var)
+        layers.append(layer)
+    naive = _naive_clauses_per_step(network, cells) * horizon
+    return Unrolled(network, state.shape, layers, steps, top, naive, must)

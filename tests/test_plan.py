@@ -1,0 +1,175 @@
+"""The SAT planner against brute force: every action sequence rolled out with ``predict``."""
+
+import itertools
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pysat.formula import CNF
+from pysat.solvers import Solver
+from schemalang.solver.plan import Planner, Status
+from schemalang.solver.sat import SatSolver
+
+from schemalang import compile_program, parse
+from schemalang.errors import UsageError
+
+DECLS = (
+    "attribute a, b, wall\naction noop, left, right\nreward r = +1\nreward pain = -1\n"
+    "reward bonus = +2\n"
+)
+KEYS = ["a", "b", "wall"]
+ACTIONS = ["noop", "left", "right"]
+
+
+@st.composite
+def problems(draw):
+    lines = []
+    for k in range(draw(st.integers(1, 9))):
+        body = {
+            (draw(st.sampled_from(KEYS)), draw(st.integers(-1, 1)), draw(st.integers(-1, 1)))
+            for _ in range(draw(st.integers(1, 3)))
+        }
+        text = " & ".join(f"{n}@({dx},{dy})" for n, dx, dy in sorted(body))
+        if draw(st.integers(0, 2)):
+            text += " & " + draw(st.sampled_from(ACTIONS))
+        head = draw(
+            st.sampled_from(["a", "b", "not a", "not b", "reward r", "reward pain", "reward bonus"])
+        )
+        lines.append(f"schema s{k}: {text} -> {head}")
+    outside = draw(st.sampled_from(["", "outside wall\n", "outside a\n"]))
+    program = parse(DECLS + outside + "\n".join(lines) + "\n")
+    h, w = draw(st.integers(1, 3)), draw(st.integers(1, 4))
+    bits = draw(st.lists(st.booleans(), min_size=3 * h * w, max_size=3 * h * w))
+    horizon = draw(st.integers(1, 5))
+    return program, np.array(bits).reshape(3, h, w), horizon
+
+
+def brute_force(network, state, horizon):
+    """(actions, positive-reward steps, penalty steps) for every action sequence."""
+    positive = network.reward_values > 0
+    negative = network.reward_values < 0
+    out = []
+    for actions in itertools.product(ACTIONS, repeat=horizon):
+        s, pos, neg = state, [], []
+        for t, action in enumerate(actions, start=1):
+            s, rewards = network.predict(s, action)
+            if rewards[positive].any():
+                pos.append(t)
+            if rewards[negative].any():
+                neg.append(t)
+        out.append((actions, pos, neg))
+    return out
+
+
+def rollout(network, state, actions):
+    states, pos, neg = [state], [], []
+    for t, action in enumerate(actions, start=1):
+        nxt, rewards = network.predict(states[-1], action)
+        states.append(nxt)
+        if rewards[network.reward_values > 0].any():
+            pos.append(t)
+        if rewards[network.reward_values < 0].any():
+            neg.append(t)
+    return states, pos, neg
+
+
+def check_model_matches_rollout(problem, network, state, actions):
+    """Every entry the solver reasoned about has the value ``predict`` gives it."""
+    states, _, _ = rollout(network, state, actions)
+    for t in range(1, len(actions) + 1):
+        flat, values = problem.model_entries(t)
+        assert np.array_equal(states[t].reshape(-1)[flat], values), f"step {t}"
+
+
+SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(problems(), st.sampled_from(["g4", "cd195", "m22"]))
+def test_earliest_reward_equals_brute_force(case, solver):
+    program, state, horizon = case
+    network = compile_program(program)
+    runs = brute_force(network, state, horizon)
+    firsts = [pos[0] for _, pos, _ in runs if pos]
+    with Planner(network, horizon=horizon, solver=solver).problem(state) as problem:
+        result = problem.earliest()
+        if not firsts:
+            assert result.status is Status.UNREACHABLE
+            return
+        assert result.status is Status.REACHABLE
+        assert result.step == min(firsts)
+        assert result.earliest_possible <= result.step
+        assert len(result.actions) == result.step
+        _, pos, _ = rollout(network, state, result.actions)
+        assert pos and pos[0] == result.step
+        check_model_matches_rollout(problem, network, state, result.actions)
+
+
+@SETTINGS
+@given(problems())
+def test_fewest_penalties_keeping_the_reward_equals_brute_force(case):
+    program, state, horizon = case
+    network = compile_program(program)
+    runs = brute_force(network, state, horizon)
+    firsts = [pos[0] for _, pos, _ in runs if pos]
+    planner = Planner(network, horizon=horizon)
+    with planner.problem(state) as problem:
+        result = problem.decide()
+        if firsts:
+            k = min(firsts)
+            best = min(len(neg) for _, pos, neg in runs if pos and pos[0] <= k)
+            assert result.status is Status.REACHABLE and result.step == k
+            assert len(result.penalties) == best
+            _, pos, neg = rollout(network, state, result.actions)
+            assert pos[0] == k and tuple(neg) == result.penalties
+        else:
+            # lexicographic: avoid the earliest penalty first, then the next
+            best = min(tuple(t in neg for t in range(1, horizon + 1)) for _, _, neg in runs)
+            assert result.status is Status.UNREACHABLE
+            _, _, neg = rollout(network, state, result.actions)
+            assert tuple(t in neg for t in range(1, horizon + 1)) == best
+            assert tuple(neg) == result.penalties
+        for t in result.unavoidable:
+            assert all(t in neg for _, _, neg in runs)
+        assert result.complete
+
+
+@settings(max_examples=60, deadline=None)
+@given(problems())
+def test_exported_dimacs_gives_the_same_answer_in_another_solver(case):
+    program, state, horizon = case
+    network = compile_program(program)
+    with Planner(network, horizon=horizon, solver="g4").problem(state) as problem:
+        problem.record_clauses()
+        result = problem.earliest()
+        text = problem.dimacs()
+    with Solver(name="cd195", bootstrap_with=CNF(from_string=text).clauses) as other:
+        assert other.solve() == (result.status is Status.REACHABLE)
+
+
+def test_a_tiny_budget_times_out_promptly():
+    # a chain that needs the right action at every step, over a wide grid
+    program = parse(
+        DECLS
+        + "schema go: a@(-1,0) & right -> a\nschema leave: a & right -> not a\n"
+        + "schema stay_put: a & noop -> a\nschema goal: a & wall -> reward r\n"
+    )
+    state = np.zeros((3, 1, 60), dtype=bool)
+    state[0, 0, 0] = True
+    state[2, 0, 59] = True
+    network = compile_program(program)
+    start = time.perf_counter()
+    result = Planner(network, horizon=80).earliest(state, timeout=0.0)
+    assert result.status is Status.TIMEOUT and time.perf_counter() - start < 5
+    result = Planner(network, horizon=80).earliest(state, timeout=30)
+    assert result.status is Status.REACHABLE and result.step == 60  # 59 moves, then the hit
+    assert set(result.actions[:59]) == {"right"}
+
+
+def test_unknown_and_unsafe_solvers_are_refused():
+    with pytest.raises(UsageError, match="unknown solver"):
+        SatSolver("nope")
+    with pytest.raises(UsageError, match="ignores assumptions"):
+        SatSolver("ks")
