@@ -11,6 +11,7 @@ clipped to [-1, 1].
 
 from __future__ import annotations
 
+import copy
 import itertools
 from dataclasses import dataclass, field
 
@@ -141,6 +142,34 @@ class BreakoutEngine:
         self.report = StepReport()
         self.walls_stamp = next(_STAMPS)  # renewed whenever walls change
         self.bricks_stamp = next(_STAMPS)  # renewed whenever bricks change
+
+    def clone(self) -> BreakoutEngine:
+        """An independent copy (sharing the rng and the immutable parts) for search."""
+        other = copy.copy(self)
+        other.occ = self.occ[:]
+        other.brick_at = self.brick_at[:]
+        other.walls, other.misc, other.bricks = self.walls[:], self.misc[:], self.bricks[:]
+        other.balls = [copy.copy(b) for b in self.balls]
+        other.speedup_events = [list(e) for e in self.speedup_events]
+        other.report = StepReport()
+        return other
+
+    def key(self) -> tuple:
+        """Everything that decides the future (in deterministic mode): equal keys, equal games."""
+        return (
+            self.paddle_x,
+            self.paddle_y,
+            tuple((b.x, b.y, b.vidx) for b in self.balls),
+            self.radius,
+            self.lives,
+            self.brick_hit_counter,
+            self.accelerator_triggers,
+            tuple(e[1] for e in self.speedup_events),
+            self.target_pos,
+            tuple(i for i, b in enumerate(self.bricks) if b is None),
+            len(self.bricks),
+            self.done,
+        )
 
     def set_border_walls(self) -> None:
         """Side walls over the full height and the top wall, ``wall_thickness`` px thick."""

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
+from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Firing, Network
 
 
 @dataclass
@@ -96,6 +96,62 @@ def _group(keys: np.ndarray, members: np.ndarray, n: int) -> tuple[np.ndarray, n
     return ptr, members[order]
 
 
+class _MayFirings:
+    """The groundings whose body holds in the "may be true" state, kept as sorted keys
+    ``schema * cells + cell`` and updated from the entries whose value changed: a grounding
+    none of whose literals changed fires as it did (most of a frame never changes)."""
+
+    def __init__(self, network: Network, state: np.ndarray):
+        self.network = network
+        n_attr, height, width = state.shape
+        self.cells, self.width, self.height, self.n_attr = height * width, width, height, n_attr
+        k, j = np.nonzero(network.lit_attr < n_attr)
+        attr = network.lit_attr[k, j]
+        order = np.argsort(attr, kind="stable")
+        self.occ_schema = k[order]
+        self.occ_drow = network.lit_drow[k, j][order]
+        self.occ_dcol = network.lit_dcol[k, j][order]
+        self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
+        np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
+        fired = network.fire_schemas(state, np.arange(len(network.schemas)))
+        self.keys = np.sort(fired.schema * self.cells + fired.row * width + fired.col)
+
+    def update(self, changed: np.ndarray, flat_may: np.ndarray) -> None:
+        """Re-evaluate every grounding with a literal on a ``changed`` entry."""
+        if not changed.size:
+            return
+        cells, width = self.cells, self.width
+        attr, cell = np.divmod(changed, cells)
+        owner, occ = _expand(self.occ_ptr, attr)
+        rows = cell[owner] // width - self.occ_drow[occ]
+        cols = cell[owner] % width - self.occ_dcol[occ]
+        ok = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
+        touched = np.unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
+        kept = self.keys[~np.isin(self.keys, touched, assume_unique=True)]
+        net, n_attr = self.network, self.n_attr
+        schema, target = np.divmod(touched, cells)
+        attrs = net.lit_attr[schema]
+        lr = (target // width)[:, None] + net.lit_drow[schema]
+        lc = (target % width)[:, None] + net.lit_dcol[schema]
+        on_screen = (lr >= 0) & (lr < self.height) & (lc >= 0) & (lc < width)
+        safe = np.minimum(attrs, n_attr - 1)
+        value = np.where(
+            on_screen,
+            flat_may[np.where(on_screen, safe * cells + lr * width + lc, 0)],
+            net.outside[safe],
+        )
+        holds = (value | (attrs >= n_attr)).all(axis=1)
+        self.keys = np.union1d(kept, touched[holds])
+
+
+def _expand(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For CSR ``ptr``, every (position in ``rows``, member index) pair of the given rows."""
+    counts = ptr[rows + 1] - ptr[rows]
+    owner = np.repeat(np.arange(rows.size), counts)
+    starts = np.repeat(ptr[rows] - np.cumsum(counts) + counts, counts)
+    return owner, starts + np.arange(owner.size)
+
+
 def _naive_clauses_per_step(network: Network, cells: int) -> int:
     """Clauses one step of the unfolded grounding would have (every schema at every cell)."""
     n_attr = len(network.attributes)
@@ -117,14 +173,15 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
     cells = height * width
     n_schemas = len(network.schemas)
     n_act = len(network.actions)
-    all_schemas = np.arange(n_schemas)
     # with a single action (or none) the action literals are decided too
-    definite = all_schemas if n_act <= 1 else np.flatnonzero(network.action < 0)
+    is_definite = np.ones(n_schemas, bool) if n_act <= 1 else network.action < 0
     n_rewards = len(network.rewards)
     kind, head = network.head_kind, network.head_index
 
     must = state.copy()
     flat_must = must.reshape(-1)
+    flat_may = flat_must.copy()
+    firings = _MayFirings(network, state)
     layer = Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))
     layers, steps = [layer], []
     top = 0
@@ -132,18 +189,22 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
     for _t in range(horizon):
         actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
         top += n_act
-        may = must.copy()
-        may.reshape(-1)[layer.unknown] = True
         var_of[layer.unknown] = np.arange(layer.unknown.size)
-        fired_may = network.fire_schemas(may, all_schemas)
-        fired_must = network.fire_schemas(must, definite)
-        key_may = fired_may.schema * cells + fired_may.row * width + fired_may.col
-        key_must = fired_must.schema * cells + fired_must.row * width + fired_must.col
-        certain = np.isin(key_may, key_must, assume_unique=True)
-        g_schema = fired_may.schema[~certain]
-        g_cell = (fired_may.row * width + fired_may.col)[~certain]
-        c_schema = fired_must.schema
-        c_cell = fired_must.row * width + fired_must.col
+        schema_of, cell_of = np.divmod(firings.keys, cells)
+        fired = Firing(schema_of, cell_of // width, cell_of % width)
+        cell_of = fired.row * width + fired.col
+        # a grounding is certain when its literals are all definitely true (and no action
+        # choice is involved); the may-state holds them all, so one firing serves both
+        lit_attr = network.lit_attr[fired.schema]
+        rows = fired.row[:, None] + network.lit_drow[fired.schema]
+        cols = fired.col[:, None] + network.lit_dcol[fired.schema]
+        on_screen = (lit_attr < n_attr) & (rows >= 0) & (rows < height) & (cols >= 0)
+        on_screen &= cols < width
+        lit_flat = np.where(on_screen, lit_attr * cells + rows * width + cols, 0)
+        lit_must = ~on_screen | flat_must[lit_flat]
+        certain = lit_must.all(axis=1) & is_definite[fired.schema]
+        g_schema, g_cell = fired.schema[~certain], cell_of[~certain]
+        c_schema, c_cell = fired.schema[certain], cell_of[certain]
 
         # the next layer, sparse: only heads of firings and current unknowns can change
         def heads(schemas, cell_of, which):
@@ -168,15 +229,7 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         next_unknown = candidates[now_may & ~now_must]
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
-        lit_attr = network.lit_attr[g_schema]
-        rows = (g_cell // width)[:, None] + network.lit_drow[g_schema]
-        cols = (g_cell % width)[:, None] + network.lit_dcol[g_schema]
-        on_screen = (
-            (lit_attr < n_attr) & (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-        )
-        lit_flat = np.where(on_screen, lit_attr * cells + rows * width + cols, 0)
-        g_lits = np.where(on_screen, var_of[lit_flat], -1)
-        g_lits[on_screen & flat_must[lit_flat]] = -1
+        g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]])
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size
 
@@ -238,6 +291,8 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         )
         var_of[layer.unknown] = -1
         flat_must[candidates] = now_must
+        flat_may[candidates] = now_may
+        firings.update(candidates[now_may != was_may], flat_may)
         layer = Layer(next_unknown, x_var)
         layers.append(layer)
     naive = _naive_clauses_per_step(network, cells) * horizon
