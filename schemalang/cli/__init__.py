@@ -25,9 +25,9 @@ EPILOG = """exit codes:
 
 
 def _subcommand_modules() -> list:
-    from schemalang.cli import check, conformance, fmt, learn, rollout, scene, score
+    from schemalang.cli import check, conformance, fmt, learn, query, rollout, scene, score
 
-    return [rollout, scene, conformance, check, fmt, learn, score]
+    return [rollout, scene, conformance, check, fmt, learn, score, query]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,16 +59,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc()
         print(f"schemalang: error: {error}", file=sys.stderr)
         return error.exit_code
+    except BrokenPipeError:
+        # the reader went away (e.g. `| head`): not an error of ours or the user's
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (silence the flush at exit)
+        return 0
     except OSError as error:
         # A file the user named cannot be read or written: their input, not our bug.
         if args.debug:
             traceback.print_exc()
         print(f"schemalang: error: {error}", file=sys.stderr)
         return EXIT_INPUT
-    except BrokenPipeError:
-        # the reader went away (e.g. `| head`): not an error of ours or the user's
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (silence the flush at exit)
-        return 0
     except KeyboardInterrupt:
         print("schemalang: interrupted", file=sys.stderr)
         return 130
