@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from schemalang.solver.unroll import Step, Unrolled, prev_vars, take
+from schemalang.solver.unroll import Step, Unrolled, prev_vars, take, unique
 
 Clause = list[int]
 
@@ -26,10 +26,6 @@ Clause = list[int]
 def _strip(matrix: np.ndarray) -> list[Clause]:
     """Rows of a zero-padded clause matrix as clauses (zeros dropped)."""
     return [[v for v in row if v] for row in matrix.tolist()]
-
-
-def _pairs(a: np.ndarray, b: np.ndarray) -> list[Clause]:
-    return np.stack((a, b), axis=1).tolist() if a.size else []
 
 
 def _members(ptr: np.ndarray, idx: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,12 +49,40 @@ def _padded(owner: np.ndarray, values: np.ndarray, n_rows: int) -> np.ndarray:
     return out
 
 
+class VarMap:
+    """Solver variables, numbered densely in the order they are first emitted.
+
+    The unrolled network numbers every unknown it found, most of which no query ever needs;
+    handing those ids to the solver would make every model as long as the whole unrolling.
+    """
+
+    def __init__(self, n_ids: int):
+        self.to_solver = np.zeros(n_ids + 1, dtype=np.int64)
+        self.top = 0
+
+    def fresh(self) -> int:
+        """A new solver variable for an encoding auxiliary."""
+        self.top += 1
+        return self.top
+
+    def map(self, ids: np.ndarray) -> np.ndarray:
+        """Signed network ids (0 = padding) to signed solver ids, numbering new ones."""
+        magnitude = np.abs(ids)
+        new = magnitude[(magnitude > 0) & (self.to_solver[magnitude] == 0)]
+        if new.size:
+            new = unique(new)
+            self.to_solver[new] = np.arange(self.top + 1, self.top + 1 + new.size)
+            self.top += new.size
+        return np.sign(ids) * self.to_solver[magnitude]
+
+
 class Encoder:
     """Emits the clauses of ``unrolled`` that queried variables depend on, each gate once."""
 
     def __init__(self, unrolled: Unrolled, sink: Callable[[list[Clause]], None]):
         self.u = unrolled
         self.sink = sink
+        self.vars = VarMap(unrolled.top)
         self.n_clauses = 0
         steps = unrolled.steps
         self._g_done = [np.zeros(s.g_var.size, dtype=bool) for s in steps]
@@ -71,11 +95,20 @@ class Encoder:
             self.n_clauses += len(clauses)
             self.sink(clauses)
 
+    def _emit_matrix(self, matrix: np.ndarray) -> None:
+        """Clauses as the rows of a zero-padded matrix of network ids."""
+        if matrix.size:
+            self._emit(_strip(self.vars.map(matrix)))
+
+    def _emit_pairs(self, a: np.ndarray, b: np.ndarray) -> None:
+        if a.size:
+            self._emit_matrix(np.stack((a, b), axis=1))
+
     # ------------------------------------------------------------------ public
     def actions_upto(self, horizon: int) -> None:
         """Exactly one action per step for steps 0..horizon-1."""
         for t in np.flatnonzero(~self._actions_done[:horizon]):
-            acts = self.u.steps[t].actions.tolist()
+            acts = self.vars.map(self.u.steps[t].actions).tolist()
             if len(acts) > 1:
                 clauses = [acts] + [[-a, -b] for i, a in enumerate(acts) for b in acts[i + 1 :]]
                 self._emit(clauses)
@@ -105,8 +138,9 @@ class Encoder:
             step = self.u.steps[t - 1]
             var = int(step.reward_var[reward])
             if var > 0 and not self._r_done[t - 1][reward]:
-                members = step.g_var[step.reward_groundings[reward]].tolist()
-                self._emit([[-g, var] for g in members] + [[-var, *members]])
+                members = step.g_var[step.reward_groundings[reward]]
+                self._emit_pairs(-members, np.full(members.size, var))
+                self._emit_matrix(np.concatenate(([-var], members))[None, :])
                 self._r_done[t - 1][reward] = True
 
     # ------------------------------------------------------------------ the cone
@@ -142,8 +176,8 @@ class Encoder:
         body = np.concatenate((body, act_var[:, None]), axis=1)
         gate = step.g_var[g]
         rows, cols = np.nonzero(body)
-        self._emit(_pairs(-gate[rows], body[rows, cols]))
-        self._emit(_strip(np.concatenate((gate[:, None], -body), axis=1)))
+        self._emit_pairs(-gate[rows], body[rows, cols])
+        self._emit_matrix(np.concatenate((gate[:, None], -body), axis=1))
 
     def _emit_entries(self, t: int, x: np.ndarray) -> None:
         """Stay and successor gates of layer t+1's entries ``x``."""
@@ -159,14 +193,13 @@ class Encoder:
         # stay <-> prev AND NOT OR(P), only where stay is its own variable
         own = (stay > 0) & (stay != prev_var)
         own_p = own[p_owner]
-        clauses = _pairs(-stay[own & (prev_var > 0)], prev_var[own & (prev_var > 0)])
-        clauses += _pairs(-stay[p_owner[own_p]], -p_var[own_p])
+        self._emit_pairs(-stay[own & (prev_var > 0)], prev_var[own & (prev_var > 0)])
+        self._emit_pairs(-stay[p_owner[own_p]], -p_var[own_p])
         long_p = _padded(p_owner[own_p], p_var[own_p], x.size)[own]
-        clauses += _strip(np.concatenate((stay[own, None], -prev_var[own, None], long_p), axis=1))
+        self._emit_matrix(np.concatenate((stay[own, None], -prev_var[own, None], long_p), axis=1))
         # x' <-> stay OR OR(H)
-        clauses += _pairs(-h_var, x_var[h_owner])
+        self._emit_pairs(-h_var, x_var[h_owner])
         has_stay = stay > 0
-        clauses += _pairs(-stay[has_stay], x_var[has_stay])
+        self._emit_pairs(-stay[has_stay], x_var[has_stay])
         long_h = _padded(h_owner, h_var, x.size)
-        clauses += _strip(np.concatenate((-x_var[:, None], stay[:, None], long_h), axis=1))
-        self._emit(clauses)
+        self._emit_matrix(np.concatenate((-x_var[:, None], stay[:, None], long_h), axis=1))

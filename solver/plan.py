@@ -118,7 +118,6 @@ class Problem:
         self.sat = SatSolver(solver)
         self._record: list[list[int]] | None = None
         self.encoder = Encoder(self.unrolled, self._sink)
-        self.top = self.unrolled.top
         values = network.reward_values
         self.positive = np.flatnonzero(values > 0)
         self.negative = np.flatnonzero(values < 0)
@@ -147,8 +146,10 @@ class Problem:
             self._record = []
 
     def _new_var(self) -> int:
-        self.top += 1
-        return self.top
+        return self.encoder.vars.fresh()
+
+    def _solver_ids(self, ids) -> list[int]:
+        return self.encoder.vars.map(np.asarray(ids, dtype=np.int64)).tolist()
 
     def _timed_encode(self, fn, *args):
         start = time.perf_counter()
@@ -160,7 +161,7 @@ class Problem:
     def _reward_literals(self, rewards: np.ndarray, t: int) -> tuple[bool, list[int]]:
         """(certain, unknown variables) of "one of ``rewards`` happens at step t"."""
         codes = self.unrolled.steps[t - 1].reward_var[rewards]
-        return bool((codes == -2).any()), [int(v) for v in codes if v > 0]
+        return bool((codes == -2).any()), self._solver_ids(codes[codes > 0])
 
     def goal(self, t: int) -> int:
         """The literal "a positive reward at some step 1..t" (encoded on first use)."""
@@ -222,7 +223,8 @@ class Problem:
         names = self.network.actions
         plan = []
         for step in self.unrolled.steps[:steps]:
-            chosen = [i for i, v in enumerate(step.actions.tolist()) if v in true]
+            ids = self.encoder.vars.to_solver[step.actions].tolist()
+            chosen = [i for i, v in enumerate(ids) if v in true]
             plan.append(names[chosen[0]] if chosen else names[0])
         return tuple(plan)
 
@@ -232,7 +234,8 @@ class Problem:
         layer = self.unrolled.layers[t]
         encoded = self.encoder.encoded_entries(t)
         true = self.sat.true_set()
-        values = np.array([v in true for v in layer.var[encoded].tolist()], dtype=bool)
+        ids = self.encoder.vars.to_solver[layer.var[encoded]].tolist()
+        values = np.array([v in true for v in ids], dtype=bool)
         return layer.unknown[encoded], values
 
     def _penalties_in_model(self, upto: int) -> tuple[int, ...]:
@@ -243,7 +246,7 @@ class Problem:
 
     def _finish(self, result: PlanResult) -> PlanResult:
         stats = replace(self.stats)
-        stats.variables = self.top
+        stats.variables = self.encoder.vars.top
         stats.clauses_emitted = self.sat.n_clauses
         stats.solve_time = self.sat.solve_time
         stats.solver_calls = self.sat.calls
@@ -299,8 +302,8 @@ class Problem:
         best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
         complete = True
         if free:
-            totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.top)
-            self.top = totalizer.top_id
+            totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.encoder.vars.top)
+            self.encoder.vars.top = totalizer.top_id
             self._sink(totalizer.cnf.clauses)
             while len(best[1]) > len(unavoidable):
                 k = len(best[1]) - len(unavoidable)  # penalties taken that might be avoided
@@ -393,7 +396,7 @@ class Problem:
             clauses = [*self._record, [1], [-1]]  # the forward pass proved it impossible
         else:
             clauses = [*self._record, [self.goal(h)]]
-        lines = [f"p cnf {self.top} {len(clauses)}"]
+        lines = [f"p cnf {max(self.encoder.vars.top, 1)} {len(clauses)}"]
         lines += [" ".join(map(str, c)) + " 0" for c in clauses]
         return "\n".join(lines) + "\n"
 

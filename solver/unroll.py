@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Firing, Network
+from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
 
 
 @dataclass
@@ -64,7 +64,6 @@ class Unrolled:
     steps: list[Step]
     top: int  # the highest variable id in use
     naive_clauses: int  # clauses of the full grounding with nothing folded
-    must_final: np.ndarray  # the last layer's definitely-true entries (for trajectories)
 
     @property
     def horizon(self) -> int:
@@ -96,15 +95,42 @@ def _group(keys: np.ndarray, members: np.ndarray, n: int) -> tuple[np.ndarray, n
     return ptr, members[order]
 
 
+def unique(values: np.ndarray) -> np.ndarray:
+    """Sorted distinct values (sorting beats ``np.unique``'s hashing tenfold on these sizes)."""
+    ordered = np.sort(values)
+    if ordered.size < 2:
+        return ordered
+    keep = np.empty(ordered.size, dtype=bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
+
+
+class _Flags:
+    """Membership tests on flat entries through one reusable boolean scratch array."""
+
+    def __init__(self, size: int):
+        self.scratch = np.zeros(size, dtype=bool)
+
+    def test(self, values: np.ndarray, members: np.ndarray) -> np.ndarray:
+        self.scratch[members] = True
+        out = self.scratch[values]
+        self.scratch[members] = False
+        return out
+
+
 class _MayFirings:
     """The groundings whose body holds in the "may be true" state, kept as sorted keys
-    ``schema * cells + cell`` and updated from the entries whose value changed: a grounding
-    none of whose literals changed fires as it did (most of a frame never changes)."""
+    ``schema * cells + cell`` with their literals' flat entries, and updated from the entries
+    whose value changed: a grounding none of whose literals changed fires as it did (most of a
+    frame never changes). Literal entries index an extended state whose slot ``TRUE`` is always
+    true (padding, or beyond the screen reading true) and ``FALSE`` always false."""
 
     def __init__(self, network: Network, state: np.ndarray):
         self.network = network
         n_attr, height, width = state.shape
         self.cells, self.width, self.height, self.n_attr = height * width, width, height, n_attr
+        self.TRUE, self.FALSE = n_attr * self.cells, n_attr * self.cells + 1
         k, j = np.nonzero(network.lit_attr < n_attr)
         attr = network.lit_attr[k, j]
         order = np.argsort(attr, kind="stable")
@@ -114,7 +140,24 @@ class _MayFirings:
         self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         fired = network.fire_schemas(state, np.arange(len(network.schemas)))
-        self.keys = np.sort(fired.schema * self.cells + fired.row * width + fired.col)
+        keys = fired.schema * self.cells + fired.row * width + fired.col
+        order = np.argsort(keys)
+        self.keys = keys[order]
+        self.lits = self.literals(self.keys)
+
+    def literals(self, keys: np.ndarray) -> np.ndarray:
+        """(n, width) extended flat entries of the literals of the groundings ``keys``."""
+        net, n_attr, cells, width = self.network, self.n_attr, self.cells, self.width
+        schema, target = np.divmod(keys, cells)
+        attrs = net.lit_attr[schema]
+        rows = (target // width)[:, None] + net.lit_drow[schema]
+        cols = (target % width)[:, None] + net.lit_dcol[schema]
+        on_screen = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
+        real = attrs < n_attr
+        beyond = np.where(np.append(net.outside, True)[attrs], self.TRUE, self.FALSE)
+        flat = np.where(on_screen & real, attrs * cells + rows * width + cols, beyond)
+        index_type = np.int32 if self.FALSE < 2**31 else np.int64
+        return np.where(real, flat, self.TRUE).astype(index_type)
 
     def update(self, changed: np.ndarray, flat_may: np.ndarray) -> None:
         """Re-evaluate every grounding with a literal on a ``changed`` entry."""
@@ -126,22 +169,14 @@ class _MayFirings:
         rows = cell[owner] // width - self.occ_drow[occ]
         cols = cell[owner] % width - self.occ_dcol[occ]
         ok = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
-        touched = np.unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
-        kept = self.keys[~np.isin(self.keys, touched, assume_unique=True)]
-        net, n_attr = self.network, self.n_attr
-        schema, target = np.divmod(touched, cells)
-        attrs = net.lit_attr[schema]
-        lr = (target // width)[:, None] + net.lit_drow[schema]
-        lc = (target % width)[:, None] + net.lit_dcol[schema]
-        on_screen = (lr >= 0) & (lr < self.height) & (lc >= 0) & (lc < width)
-        safe = np.minimum(attrs, n_attr - 1)
-        value = np.where(
-            on_screen,
-            flat_may[np.where(on_screen, safe * cells + lr * width + lc, 0)],
-            net.outside[safe],
-        )
-        holds = (value | (attrs >= n_attr)).all(axis=1)
-        self.keys = np.union1d(kept, touched[holds])
+        touched = unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
+        keep = ~np.isin(self.keys, touched, assume_unique=True)
+        lits = self.literals(touched)
+        holds = flat_may[lits].all(axis=1)
+        keys = np.concatenate((self.keys[keep], touched[holds]))
+        order = np.argsort(keys)
+        self.keys = keys[order]
+        self.lits = np.concatenate((self.lits[keep], lits[holds]))[order]
 
 
 def _expand(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,33 +213,28 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
     n_rewards = len(network.rewards)
     kind, head = network.head_kind, network.head_index
 
-    must = state.copy()
-    flat_must = must.reshape(-1)
+    # flat states with two extra slots: always true, always false (see _MayFirings)
+    flat_must = np.concatenate((state.reshape(-1), [True, False]))
     flat_may = flat_must.copy()
     firings = _MayFirings(network, state)
     layer = Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))
     layers, steps = [layer], []
     top = 0
-    var_of = np.full(n_attr * cells, -1, dtype=np.int64)  # flat entry -> index in its layer
+    var_of = np.full(n_attr * cells + 2, -1, dtype=np.int64)  # flat entry -> index in its layer
+    next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same for the next layer
+    flags = _Flags(n_attr * cells)
     for _t in range(horizon):
         actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
         top += n_act
         var_of[layer.unknown] = np.arange(layer.unknown.size)
         schema_of, cell_of = np.divmod(firings.keys, cells)
-        fired = Firing(schema_of, cell_of // width, cell_of % width)
-        cell_of = fired.row * width + fired.col
         # a grounding is certain when its literals are all definitely true (and no action
         # choice is involved); the may-state holds them all, so one firing serves both
-        lit_attr = network.lit_attr[fired.schema]
-        rows = fired.row[:, None] + network.lit_drow[fired.schema]
-        cols = fired.col[:, None] + network.lit_dcol[fired.schema]
-        on_screen = (lit_attr < n_attr) & (rows >= 0) & (rows < height) & (cols >= 0)
-        on_screen &= cols < width
-        lit_flat = np.where(on_screen, lit_attr * cells + rows * width + cols, 0)
-        lit_must = ~on_screen | flat_must[lit_flat]
-        certain = lit_must.all(axis=1) & is_definite[fired.schema]
-        g_schema, g_cell = fired.schema[~certain], cell_of[~certain]
-        c_schema, c_cell = fired.schema[certain], cell_of[certain]
+        lit_flat = firings.lits
+        lit_must = flat_must[lit_flat]
+        certain = lit_must.all(axis=1) & is_definite[schema_of]
+        g_schema, g_cell = schema_of[~certain], cell_of[~certain]
+        c_schema, c_cell = schema_of[certain], cell_of[certain]
 
         # the next layer, sparse: only heads of firings and current unknowns can change
         def heads(schemas, cell_of, which):
@@ -217,19 +247,19 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         act_must = heads(c_schema, c_cell, ACTIVATE)
         deact_may_x = heads(g_schema, g_cell, DEACTIVATE)
         deact_must = heads(c_schema, c_cell, DEACTIVATE)
-        candidates = np.unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
+        candidates = unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
         was_must = flat_must[candidates]
-        was_may = was_must | np.isin(candidates, layer.unknown, assume_unique=True)
-        is_act_must = np.isin(candidates, act_must)
-        is_act_may = np.isin(candidates, act_may)
-        is_deact_must = np.isin(candidates, deact_must)
-        is_deact_may = is_deact_must | np.isin(candidates, deact_may_x)
+        was_may = was_must | (var_of[candidates] >= 0)
+        is_act_must = flags.test(candidates, act_must)
+        is_act_may = flags.test(candidates, act_may)
+        is_deact_must = flags.test(candidates, deact_must)
+        is_deact_may = is_deact_must | flags.test(candidates, deact_may_x)
         now_must = (was_must & ~is_deact_may) | is_act_must
         now_may = (was_may & ~is_deact_must) | is_act_may
         next_unknown = candidates[now_may & ~now_must]
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
-        g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]])
+        g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]]).astype(np.int32)
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size
 
@@ -237,22 +267,21 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         n_next = next_unknown.size
         x_var = np.arange(top + 1, top + 1 + n_next, dtype=np.int64)
         top += n_next
-        prev_pos = np.searchsorted(layer.unknown, next_unknown)
-        prev_known = prev_pos < layer.unknown.size
-        prev_known[prev_known] = layer.unknown[prev_pos[prev_known]] == next_unknown[prev_known]
-        prev = np.where(prev_known, prev_pos, -1)
+        prev = var_of[next_unknown]
+        prev_known = prev >= 0
         prev_true = flat_must[next_unknown]
         g_head = head[g_schema] * cells + g_cell
         g_kind = kind[g_schema]
-        target = np.searchsorted(next_unknown, g_head)
-        target_ok = target < n_next
-        target_ok[target_ok] = next_unknown[target[target_ok]] == g_head[target_ok]
+        next_of[next_unknown] = np.arange(n_next)
+        target = next_of[g_head]
+        next_of[next_unknown] = -1
+        target_ok = target >= 0
         is_p = target_ok & (g_kind == DEACTIVATE)
         is_h = target_ok & (g_kind == ACTIVATE)
         p_ptr, p_idx = _group(target[is_p], np.flatnonzero(is_p), n_next)
         h_ptr, h_idx = _group(target[is_h], np.flatnonzero(is_h), n_next)
         n_p = np.diff(p_ptr)
-        stay_const_false = ~(prev_known | prev_true) | np.isin(next_unknown, deact_must)
+        stay_const_false = ~(prev_known | prev_true) | flags.test(next_unknown, deact_must)
         needs_var = ~stay_const_false & ~(prev_known & (n_p == 0))
         stay = np.zeros(n_next, dtype=np.int64)
         stay[needs_var] = np.arange(top + 1, top + 1 + int(needs_var.sum()))
@@ -296,4 +325,4 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         layer = Layer(next_unknown, x_var)
         layers.append(layer)
     naive = _naive_clauses_per_step(network, cells) * horizon
-    return Unrolled(network, state.shape, layers, steps, top, naive, must)
+    return Unrolled(network, state.shape, layers, steps, top, naive)

@@ -1,0 +1,101 @@
+"""Planning cost per variant and horizon: CNF sizes, build and solve times, decision p50 / p99.
+
+    python bench/plan.py --model MODEL.schema [--variants standard,mini] [--horizons 25,50,100,200]
+                         [--scenes 10] [--solver g4] [--compare-solvers g4,cd195,m22]
+
+Each scene is a state of the deterministic variation after a random number of track-policy
+frames. A decision is the paper's procedure (`Problem.decide`): ground + forward pass, encode the
+cone of the queried rewards, solve. Clause counts: the full grounding with nothing folded, what is
+left after the forward pass, what was actually emitted (the cone of influence). Targets (issue:
+planning): decision p50 <= 50 ms and p99 <= 1 s at the agent's horizon on Standard, <= 2 GB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+from schemalang.solver.plan import Planner
+
+import schemalang
+from schemalang.agent.collect import vocabulary_of
+from schemalang.agent.observe import observe_env
+
+
+def percentile(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else float("nan")
+
+
+def scenes(variant: str, n: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [observe_env(variant, seed + i, int(rng.integers(1, 80)))[1] for i in range(n)]
+
+
+def measure(network, states, horizon: int, solver: str) -> dict:
+    planner = Planner(network, horizon=horizon, solver=solver)
+    rows = []
+    for state in states:
+        start = time.perf_counter()
+        result = planner.decide(state)
+        total = time.perf_counter() - start
+        rows.append((result, total))
+    stats = [r.stats for r, _ in rows]
+    return {
+        "naive": np.mean([s.clauses_naive for s in stats]),
+        "folded": np.mean([s.clauses_folded for s in stats]),
+        "emitted": np.mean([s.clauses_emitted for s in stats]),
+        "build": np.mean([s.unroll_time + s.encode_time for s in stats]),
+        "solve": np.mean([s.solve_time for s in stats]),
+        "p50": percentile([t for _, t in rows], 50),
+        "p99": percentile([t for _, t in rows], 99),
+        "answers": [(r.status.value, r.step, len(r.penalties)) for r, _ in rows],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", required=True)
+    parser.add_argument("--variants", default="standard,mini,middle-wall,offset-paddle")
+    parser.add_argument("--horizons", default="25,50,100,200")
+    parser.add_argument("--scenes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--solver", default="g4")
+    parser.add_argument("--compare-solvers", default="", help="e.g. g4,cd195,m22")
+    args = parser.parse_args()
+    program = schemalang.load(args.model)
+    print(f"model {args.model}: {len(program.schemas)} schemas; solver {args.solver}")
+    header = (
+        "| variant | T | clauses naive | after folding | emitted | build s | solve s "
+        "| decision p50 ms | p99 ms |"
+    )
+    print(header)
+    print("|" + "---|" * 9)
+    horizons = [int(h) for h in args.horizons.split(",")]
+    for variant in args.variants.split(","):
+        network = schemalang.compile_program(program, vocabulary_of(variant))
+        states = scenes(variant, args.scenes, args.seed)
+        for horizon in horizons:
+            m = measure(network, states, horizon, args.solver)
+            print(
+                f"| {variant} | {horizon} | {m['naive']:.3g} | {m['folded']:.3g} "
+                f"| {m['emitted']:.0f} | {m['build']:.3f} | {m['solve']:.3f} "
+                f"| {m['p50'] * 1000:.0f} | {m['p99'] * 1000:.0f} |",
+                flush=True,
+            )
+        if args.compare_solvers:
+            names = args.compare_solvers.split(",")
+            results = {n: measure(network, states, horizons[0], n) for n in names}
+            same = len({tuple(r["answers"]) for r in results.values()}) == 1
+            timing = ", ".join(
+                f"{n} solve {r['solve'] * 1000:.1f} ms p50 {r['p50'] * 1000:.0f} ms"
+                for n, r in results.items()
+            )
+            print(f"  solvers at T={horizons[0]}: {timing}; same answers: {same}")
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak RSS {rss:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
