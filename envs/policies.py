@@ -24,7 +24,17 @@ def track_policy(engine: BreakoutEngine, rng: np.random.Generator) -> int:
 
     The same rule as the conformance traces' ``tracking`` policy.
     """
-    if rng.random() >= TRACK_PROBABILITY or not engine.balls:
+    return _track(engine, rng, TRACK_PROBABILITY)
+
+
+def mixed_policy(engine: BreakoutEngine, rng: np.random.Generator) -> int:
+    """Track with probability 0.5, else random: balls are lost often enough to learn the penalty
+    and bricks are hit from the paddle's bounces as well as from fresh serves."""
+    return _track(engine, rng, 0.5)
+
+
+def _track(engine: BreakoutEngine, rng: np.random.Generator, probability: float) -> int:
+    if rng.random() >= probability or not engine.balls:
         return int(rng.integers(3))
     table = C.VELOCITIES[engine.radius]
     falling = [b for b in engine.balls if table[b.vidx][1] < 0] or engine.balls
@@ -37,7 +47,11 @@ def track_policy(engine: BreakoutEngine, rng: np.random.Generator) -> int:
     return C.NOOP
 
 
-POLICIES: dict[str, Policy] = {"random": random_policy, "track": track_policy}
+POLICIES: dict[str, Policy] = {
+    "random": random_policy,
+    "track": track_policy,
+    "mixed": mixed_policy,
+}
 
 
 def get_policy(name: str) -> Policy:

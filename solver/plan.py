@@ -68,6 +68,7 @@ class PlanResult:
     penalties: tuple[int, ...] = ()  # steps at which the plan takes a penalty
     unavoidable: tuple[int, ...] = ()  # steps whose penalty no plan avoids (forward pass)
     earliest_possible: int | None = None  # the forward pass's lower bound on the reward step
+    considered: int | None = None  # penalties were minimised over steps 1..considered
     complete: bool = True
     stats: Stats = field(default_factory=Stats)
 
@@ -83,6 +84,7 @@ class PlanResult:
             "penalties": list(self.penalties),
             "unavoidable": list(self.unavoidable),
             "earliest_possible": self.earliest_possible,
+            "considered": self.considered,
             "complete": self.complete,
             "stats": self.stats.as_dict(),
         }
@@ -280,17 +282,25 @@ class Problem:
                 )
         return self._finish(PlanResult(Status.UNREACHABLE, earliest_possible=bound))
 
-    def fewest_penalties(self, step: int | None = None, timeout: float | None = None) -> PlanResult:
-        """A plan with the fewest penalty steps in the horizon, with a positive reward by ``step``.
+    def fewest_penalties(
+        self, step: int | None = None, timeout: float | None = None, within: int | None = None
+    ) -> PlanResult:
+        """A plan with the fewest penalty steps among steps 1..``within``, with a positive
+        reward by ``step``.
 
-        ``step`` None means no reward is required. The search tightens a totalizer bound after
-        each plan found; out of time, the best plan so far comes back with ``complete`` false.
+        ``within`` defaults to ``step`` (what follows the reward is the next decision's
+        business) or, with no reward required (``step`` None), to the whole horizon. The
+        search tightens a totalizer bound after each plan found; out of time, the best plan so
+        far comes back with ``complete`` false.
         """
-        return self._fewest(step, _Deadline(timeout))
+        return self._fewest(step, _Deadline(timeout), within)
 
-    def _fewest(self, step: int | None, deadline: _Deadline) -> PlanResult:
+    def _fewest(
+        self, step: int | None, deadline: _Deadline, within: int | None = None
+    ) -> PlanResult:
+        span = within or step or self.horizon
         base = [self.goal(step)] if step is not None else []
-        lits = [self.penalty(t) for t in range(1, self.horizon + 1)]
+        lits = [self.penalty(t) for t in range(1, span + 1)]
         unavoidable = tuple(t for t, p in enumerate(lits, start=1) if p == -1)
         free = [p for p in lits if p > 0]
         status = Status.REACHABLE if step is not None else Status.UNREACHABLE
@@ -299,7 +309,7 @@ class Problem:
             return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
         if not answer:  # the required reward is not reachable by `step`
             return self._finish(PlanResult(Status.UNREACHABLE, unavoidable=unavoidable))
-        best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+        best = (self._actions(self.horizon), self._penalties_in_model(span))
         complete = True
         if free:
             totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.encoder.vars.top)
@@ -313,7 +323,7 @@ class Problem:
                     break
                 if not answer:
                     break
-                best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+                best = (self._actions(self.horizon), self._penalties_in_model(span))
             totalizer.delete()
         return self._finish(
             PlanResult(
@@ -322,39 +332,51 @@ class Problem:
                 actions=best[0],
                 penalties=best[1],
                 unavoidable=unavoidable,
+                considered=span,
                 complete=complete,
             )
         )
 
     def avoid_earliest_penalties(self, timeout: float | None = None) -> PlanResult:
-        """No reward wanted: avoid the earliest penalty, then the next one, and so on."""
+        """No reward wanted: go through the possible penalties in time order, taking those no
+        plan avoids, and stop at the first one that can be avoided (the paper's "backtrack from
+        the earliest predicted negative reward"); later ones are the next decision's."""
         return self._avoid_earliest(_Deadline(timeout))
 
     def _avoid_earliest(self, deadline: _Deadline) -> PlanResult:
-        penalties = [self.penalty(t) for t in range(1, self.horizon + 1)]
-        unavoidable = tuple(t for t, p in enumerate(penalties, start=1) if p == -1)
+        unavoidable, kept = [], []
+        complete, span = True, self.horizon
         answer = self.sat.solve([], deadline.left())
         if not answer:  # None: out of time; False cannot happen (some action sequence exists)
-            return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
-        best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
-        kept: list[int] = []
-        complete = True
-        for p in penalties:
+            return self._finish(PlanResult(Status.TIMEOUT))
+        for t in range(1, self.horizon + 1):
+            p = self.penalty(t)
+            if p == -1:
+                unavoidable.append(t)
             if p <= 0:
+                continue
+            happens = self.sat.solve([*kept, p], deadline.left())
+            if happens is None:
+                complete, span = False, t - 1
+                break
+            if not happens:  # the forward pass was too optimistic: no plan takes it
                 continue
             answer = self.sat.solve([*kept, -p], deadline.left())
             if answer is None:
                 complete = False
+            if answer is not False:
+                span = t if answer else t - 1
                 break
-            if answer:
-                kept.append(-p)
-                best = (self._actions(self.horizon), self._penalties_in_model(self.horizon))
+            kept.append(p)  # taken by every plan that keeps the earlier choices
+        if not answer:  # the last call gave no model: take one that keeps the choices made
+            self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
         return self._finish(
             PlanResult(
                 Status.UNREACHABLE,
-                actions=best[0],
-                penalties=best[1],
-                unavoidable=unavoidable,
+                actions=self._actions(self.horizon),
+                penalties=self._penalties_in_model(span),
+                unavoidable=tuple(unavoidable),
+                considered=span,
                 complete=complete,
             )
         )

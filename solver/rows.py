@@ -126,6 +126,7 @@ class RowStore:
         self.transitions = 0
         self.occurrences = 0
         self.excluded_steps = 0
+        self.masked_cells = 0
         self._grid: np.ndarray | None = None
         self._frames_since_full = 0
 
@@ -137,11 +138,20 @@ class RowStore:
         self._changed_before = np.zeros(0, dtype=np.int64)
         self._frames_since_full = self.full_every  # the first transition makes every row
 
-    def add(self, action: int, next_state: np.ndarray, reward: int, predictable: bool = True):
+    def add(
+        self,
+        action: int,
+        next_state: np.ndarray,
+        reward: int,
+        predictable: bool = True,
+        masked: np.ndarray | None = None,
+    ):
         """Record the transition from the current frame to ``next_state``.
 
-        An unpredictable transition (a respawn, a speed-up's re-indexed velocity) makes no rows:
-        it restarts the stream at ``next_state`` and is counted in ``excluded_steps``.
+        An unpredictable transition (a speed-up's re-indexed velocity) makes no rows: it
+        restarts the stream at ``next_state`` and is counted in ``excluded_steps``. ``masked``
+        cells (flat indices filled by a random draw) give no outcome rows; the step's reward
+        and every other cell count as usual.
         """
         if self._grid is None:
             raise ValueError("call start_episode first")
@@ -167,7 +177,11 @@ class RowStore:
             if changed_cells.size:
                 cells = np.union1d(cells, changed_cells)
         row_ids = self._rows(grid, cells, action)
-        self._recent.append(row_ids * TYPE_SPACE + next_grid.ravel()[cells].astype(np.int64))
+        outcome = row_ids * TYPE_SPACE + next_grid.ravel()[cells].astype(np.int64)
+        if masked is not None and masked.size:
+            outcome = outcome[~np.isin(cells, masked)]
+            self.masked_cells += int(masked.size)
+        self._recent.append(outcome)
         if len(self._recent) >= MERGE_EVERY:
             self._merge()
         self.bags.append(np.unique(row_ids).astype(np.int32))
@@ -245,6 +259,7 @@ class RowStore:
             transitions=self.transitions,
             occurrences=self.occurrences,
             excluded_steps=self.excluded_steps,
+            masked_cells=self.masked_cells,
         )
 
 
@@ -264,6 +279,7 @@ class Dataset:
     transitions: int
     occurrences: int
     excluded_steps: int
+    masked_cells: int = 0
 
     @property
     def n_rows(self) -> int:

@@ -65,7 +65,7 @@ class SatSolver:
         enabled = gc.isenabled()
         gc.disable()
         try:
-            add = self._solver.add_clause
+            add = self._solver.solver.add_clause  # the backend itself: one wrapper call less
             n = 0
             for clause in clauses:
                 add(clause)

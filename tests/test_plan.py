@@ -119,18 +119,27 @@ def test_fewest_penalties_keeping_the_reward_equals_brute_force(case):
         result = problem.decide()
         if firsts:
             k = min(firsts)
-            best = min(len(neg) for _, pos, neg in runs if pos and pos[0] <= k)
+            best = min(
+                len([t for t in neg if t <= k]) for _, pos, neg in runs if pos and pos[0] <= k
+            )
             assert result.status is Status.REACHABLE and result.step == k
-            assert len(result.penalties) == best
+            assert result.considered == k and len(result.penalties) == best
             _, pos, neg = rollout(network, state, result.actions)
-            assert pos[0] == k and tuple(neg) == result.penalties
+            assert pos[0] == k and tuple(t for t in neg if t <= k) == result.penalties
         else:
-            # lexicographic: avoid the earliest penalty first, then the next
-            best = min(tuple(t in neg for t in range(1, horizon + 1)) for _, _, neg in runs)
-            assert result.status is Status.UNREACHABLE
+            # take the penalties no plan avoids, in time order, until one can be avoided
+            alive, considered = [neg for _, _, neg in runs], horizon
+            for t in range(1, horizon + 1):
+                if not any(t in neg for neg in alive):
+                    continue
+                avoiding = [neg for neg in alive if t not in neg]
+                if avoiding:
+                    alive, considered = avoiding, t
+                    break
+            assert result.status is Status.UNREACHABLE and result.considered == considered
             _, _, neg = rollout(network, state, result.actions)
-            assert tuple(t in neg for t in range(1, horizon + 1)) == best
-            assert tuple(neg) == result.penalties
+            expected = tuple(t for t in alive[0] if t <= considered)
+            assert tuple(t for t in neg if t <= considered) == expected == result.penalties
         for t in result.unavoidable:
             assert all(t in neg for _, _, neg in runs)
         assert result.complete

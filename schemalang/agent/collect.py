@@ -20,13 +20,20 @@ DEFAULT_WINDOW = Window(4, 24, 0)
 
 @dataclass(frozen=True)
 class Transition:
-    """One step as the model sees it; ``predictable`` is False for a respawn or a speed-up."""
+    """One step as the model sees it.
+
+    ``predictable`` is False when nothing of the step can be predicted from the state (the
+    velocity re-read after a speed-up, the first flight of a respawned ball). ``masked`` lists
+    the cells (flat ``row * width + col``) that a random draw filled — the respawned ball, a
+    respawned target —; the rest of that step, its reward included, is ordinary data.
+    """
 
     state: np.ndarray
     action: int
     next_state: np.ndarray
     reward: float
     predictable: bool
+    masked: np.ndarray | None = None
 
 
 def transitions(
@@ -34,29 +41,41 @@ def transitions(
 ):
     """Yield ``frames`` transitions of ``env_name`` played by ``policy``; ``None`` between episodes.
 
-    A transition is unpredictable from entity states when the ball respawned (a random draw) or
-    when the previous step sped the ball up (its velocity index is re-read in the new table).
+    A transition is unpredictable from entity states when the previous step sped the ball up
+    (its velocity index is re-read in the new table) or respawned it (its motion is unknown).
+    In a respawn step itself only the cells the draw filled are masked.
     """
     variant = resolve(env_name)
     env = make(variant.short, entities=True, deterministic=deterministic)
     act = get_policy(policy)
+    drawn = _drawn_attributes(env.unwrapped.vocabulary.names)
     rng = np.random.default_rng([seed, 7])
     episode = 0
     _, info = env.reset(seed=seed * 100_003 + episode)
-    state, radius, sped_up = info["entities"], info["radius"], False
+    state, radius, sped_up, respawned = info["entities"], info["radius"], False, False
     for _ in range(frames):
         action = act(env.unwrapped.engine, rng)
         _, reward, terminated, truncated, info = env.step(action)
-        predictable = not info["respawned"] and not sped_up
-        yield Transition(state, action, info["entities"], reward, predictable)
-        sped_up = info["radius"] != radius
-        state, radius = info["entities"], info["radius"]
+        nxt = info["entities"]
+        masked = None
+        if info["respawned"]:
+            appeared = (nxt[drawn] & ~state[drawn]).any(axis=0)
+            masked = np.flatnonzero(appeared)
+        predictable = not sped_up and not respawned
+        yield Transition(state, action, nxt, reward, predictable, masked)
+        sped_up, respawned = info["radius"] != radius, info["respawned"]
+        state, radius = nxt, info["radius"]
         if terminated or truncated:
             episode += 1
             _, info = env.reset(seed=seed * 100_003 + episode)
-            state, radius, sped_up = info["entities"], info["radius"], False
+            state, radius, sped_up, respawned = info["entities"], info["radius"], False, False
             yield None  # episode boundary
     env.close()
+
+
+def _drawn_attributes(names) -> np.ndarray:
+    """Attributes a random draw can switch on: a respawned ball, a respawned target's bricks."""
+    return np.array([i for i, n in enumerate(names) if n == "ball" or n.startswith("brick[")])
 
 
 def vocabulary_of(env_name: str) -> list[str]:
@@ -86,7 +105,13 @@ def collect_rows(
         if not started:
             store.start_episode(item.state)
             started = True
-        store.add(item.action, item.next_state, int(np.sign(item.reward)), item.predictable)
+        store.add(
+            item.action,
+            item.next_state,
+            int(np.sign(item.reward)),
+            item.predictable,
+            masked=item.masked,
+        )
         done += 1
         if progress and done % 1000 == 0:
             progress(done)

@@ -2,8 +2,9 @@
 
 For each attribute, an *event* is a cell whose value changes between t and t+1. Precision is the
 share of predicted changes that happened, recall the share of changes that were predicted; for
-each reward, the same over steps. Transitions no entity state can predict (a respawn, the step
-after a speed-up) are excluded and counted.
+each reward, the same over steps. Transitions no entity state can predict (the step after a
+speed-up or after a respawn) are excluded and counted; in a respawn step, only the cells the
+random draw filled (the new ball) are left out.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class Counts:
 class ScoreReport:
     transitions: int = 0
     excluded: int = 0
+    masked_cells: int = 0
     exact: int = 0
     attributes: dict[str, Counts] = field(default_factory=dict)
     rewards: dict[str, Counts] = field(default_factory=dict)
@@ -57,6 +59,7 @@ class ScoreReport:
         return {
             "transitions": self.transitions,
             "excluded_unpredictable": self.excluded,
+            "masked_cells": self.masked_cells,
             "exact_share": self.exact_share,
             "attributes": {
                 k: c.to_json() for k, c in self.attributes.items() if c.tp + c.fp + c.fn
@@ -92,11 +95,15 @@ def score(
         predicted, rewards = network.predict(item.state, item.action)
         actual_change = item.next_state != item.state
         predicted_change = predicted != item.state
+        if item.masked is not None and item.masked.size:  # filled by a random draw
+            rows, cols = np.divmod(item.masked, item.state.shape[2])
+            actual_change[:, rows, cols] = predicted_change[:, rows, cols] = False
+            report.masked_cells += int(item.masked.size)
         tp += (actual_change & predicted_change).sum(axis=(1, 2))
         fp += (predicted_change & ~actual_change).sum(axis=(1, 2))
         fn += (actual_change & ~predicted_change).sum(axis=(1, 2))
         report.transitions += 1
-        report.exact += bool(np.array_equal(predicted, item.next_state))
+        report.exact += bool(np.array_equal(predicted_change, actual_change))
         for k, name in enumerate(network.rewards):
             actual = np.sign(item.reward) == np.sign(network.reward_values[k])
             counts = reward_counts[name]

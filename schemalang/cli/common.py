@@ -24,7 +24,7 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="track",
-        choices=["random", "track"],
+        choices=["random", "track", "mixed"],
         help="action policy (default track)",
     )
 

@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
         emit_json({"model": args.model, "env": variant.env_id, **report.to_json()})
         return 0
     print(
-        f"{report.transitions} transitions ({report.excluded} unpredictable excluded); "
+        f"{report.transitions} transitions ({report.excluded} unpredictable excluded, "
+        f"{report.masked_cells} randomly filled cells masked); "
         f"predicted exactly: {report.exact_share:.4f}"
     )
     print(f"{'target':18} {'precision':>9} {'recall':>9} {'events':>8}")

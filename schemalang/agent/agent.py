@@ -1,0 +1,114 @@
+"""The planning agent: plan with the schemas, execute, and replan only when the plan breaks.
+
+Each decision is the paper's procedure (:meth:`Problem.decide`): the soonest reachable positive
+reward, then the fewest penalties keeping it; with no reward in reach, avoid the earliest
+penalties. The plan is executed frame by frame. When the observed state departs from the imagined
+one (the stochastic paddle slips, the model was wrong about something irrelevant), the rest of
+the plan is first rolled forward with ``predict`` from the new state — cheap — and kept if it
+still gets its reward at the planned step; otherwise, or when the plan runs out, the agent
+replans (DESIGN §7).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from schemalang.network import Network
+from schemalang.solver.plan import Planner, Status
+from schemalang.solver.sat import DEFAULT_SOLVER
+
+
+@dataclass
+class AgentStats:
+    decisions: int = 0
+    kept_after_departure: int = 0
+    timeouts: int = 0
+    plan_time: float = 0.0
+    decision_times: list[float] = field(default_factory=list)
+
+
+class PlanningAgent:
+    """Chooses actions (indices into the network's actions) for observed entity states."""
+
+    def __init__(
+        self,
+        network: Network,
+        *,
+        horizon: int = 50,
+        solver: str = DEFAULT_SOLVER,
+        decision_budget: float | None = 1.0,
+        epsilon: float = 0.0,
+        seed: int = 0,
+    ):
+        self.network = network
+        self.planner = Planner(network, horizon=horizon, solver=solver)
+        self.decision_budget = decision_budget
+        self.epsilon = epsilon
+        self.rng = np.random.default_rng(seed)
+        self.positive = network.reward_values > 0
+        self.negative = network.reward_values < 0
+        self.stats = AgentStats()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the plan (a new episode)."""
+        self._plan: list[int] = []
+        self._imagined: list[np.ndarray] = []
+        self._goal_step: int | None = None  # actions until the planned reward
+        self._penalties = 0  # penalties the plan takes (as imagined)
+
+    # ------------------------------------------------------------------ acting
+    def act(self, state: np.ndarray) -> int:
+        if self.epsilon and self.rng.random() < self.epsilon:
+            self._plan = []  # exploring breaks the plan
+            return int(self.rng.integers(len(self.network.actions)))
+        if not self._plan_still_holds(state):
+            self._replan(state)
+        if not self._plan:
+            return 0
+        action = self._plan.pop(0)
+        self._imagined.pop(0)
+        if self._goal_step is not None:
+            self._goal_step -= 1
+            if self._goal_step < 1:  # reached: what follows was only planned to avoid penalties
+                self._goal_step = None
+        return action
+
+    def _plan_still_holds(self, state: np.ndarray) -> bool:
+        if not self._plan:
+            return False
+        if np.array_equal(state, self._imagined[0]):
+            return True
+        # departed: does the rest of the plan still do as well from here?
+        states, rewards = self.planner.imagine(state, self._plan)
+        if self._goal_step is not None and not rewards[self._goal_step - 1][self.positive].any():
+            return False
+        if sum(bool(r[self.negative].any()) for r in rewards) > self._penalties:
+            return False
+        self._imagined = states[:-1]
+        self.stats.kept_after_departure += 1
+        return True
+
+    def _replan(self, state: np.ndarray) -> None:
+        start = time.perf_counter()
+        result = self.planner.decide(state, timeout=self.decision_budget)
+        elapsed = time.perf_counter() - start
+        self.stats.decisions += 1
+        self.stats.plan_time += elapsed
+        self.stats.decision_times.append(elapsed)
+        if result.status is Status.TIMEOUT:
+            self.stats.timeouts += 1
+        names = self.network.actions
+        plan = [names.index(a) for a in result.actions]
+        if result.reachable and result.step is not None:
+            self._goal_step = result.step
+        else:
+            self._goal_step = None
+            plan = plan[: max(1, len(plan) // 2)]  # no reward in sight: look again sooner
+        states, rewards = self.planner.imagine(state, plan)
+        self._penalties = sum(bool(r[self.negative].any()) for r in rewards)
+        self._plan = plan
+        self._imagined = states[:-1]

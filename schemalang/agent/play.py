@@ -1,0 +1,76 @@
+"""Playing episodes with the planning agent (no learning): scores, speed, optional frames."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemalang.agent.agent import PlanningAgent
+from schemalang.envs import make, resolve
+from schemalang.network import Network
+
+
+@dataclass
+class Episode:
+    seed: int
+    score: float
+    frames: int
+    bricks_left: int
+    decisions: int
+    plan_time: float
+    wall_time: float
+
+    @property
+    def frames_per_second(self) -> float:
+        return self.frames / self.wall_time if self.wall_time else float("inf")
+
+    def as_dict(self) -> dict:
+        return {**self.__dict__, "frames_per_second": self.frames_per_second}
+
+
+def play_episode(
+    network: Network,
+    env_name: str,
+    seed: int,
+    *,
+    max_frames: int | None = None,
+    deterministic: bool = False,
+    horizon: int = 50,
+    solver: str = "g4",
+    decision_budget: float | None = 1.0,
+    on_frame: Callable[[np.ndarray], None] | None = None,
+) -> Episode:
+    """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame."""
+    variant = resolve(env_name)
+    limit = max_frames if max_frames is not None else variant.max_episode_steps
+    env = make(variant.short, entities=True, deterministic=deterministic, max_episode_steps=limit)
+    agent = PlanningAgent(
+        network, horizon=horizon, solver=solver, decision_budget=decision_budget, seed=seed
+    )
+    start = time.perf_counter()
+    observation, info = env.reset(seed=seed)
+    if on_frame:
+        on_frame(observation)
+    score, frames, done = 0.0, 0, False
+    while not done:
+        action = agent.act(info["entities"])
+        observation, reward, terminated, truncated, info = env.step(action)
+        if on_frame:
+            on_frame(observation)
+        score += reward
+        frames += 1
+        done = terminated or truncated
+    engine = env.unwrapped.engine
+    env.close()
+    return Episode(
+        seed=seed,
+        score=score,
+        frames=frames,
+        bricks_left=engine.n_bricks,
+        decisions=agent.stats.decisions,
+        plan_time=agent.stats.plan_time,
+        wall_time=time.perf_counter() - start,
+    )
