@@ -30,7 +30,9 @@ def render_rgb(engine: BreakoutEngine) -> np.ndarray:
     px, py = engine.paddle_x, engine.paddle_y
     image[max(h - py - engine.paddle_h, 0) : h - py, px : px + engine.paddle_w] = C.PADDLE_COLOR
     for ball in engine.balls:
-        if 0 <= ball.y < h:
+        # a ball can pass through the paddle into a side wall and leave the screen (the
+        # original's "inside_paddle" rule moves it unchecked); it is then not drawn
+        if 0 <= ball.y < h and 0 <= ball.x < engine.width:
             image[h - 1 - ball.y, ball.x] = C.BALL_COLOR
     return image
 
@@ -54,7 +56,7 @@ def render_ansi(engine: BreakoutEngine, score: int | None = None) -> str:
         for x in range(engine.paddle_x, engine.paddle_x + engine.paddle_w):
             grid[y][x] = "="
     for ball in engine.balls:
-        if 0 <= ball.y < h:
+        if 0 <= ball.y < h and 0 <= ball.x < w:
             grid[ball.y][ball.x] = "o"
     head = f"lives {engine.lives}  bricks {engine.n_bricks}  speed {engine.radius}"
     if score is not None:

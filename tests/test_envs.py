@@ -254,3 +254,22 @@ def test_motion_attribute_is_the_ball_displacement():
     row = env.unwrapped.engine.height - 1 - ball.y
     assert info["entities"][voc.motion(*d), row, ball.x]
     assert info["entities"][motion_planes].sum() == 1
+
+
+def test_a_ball_that_leaves_the_screen_through_the_paddle_is_not_drawn():
+    # the original moves a ball inside the paddle unchecked: at the paddle's end next to a side
+    # wall it enters the wall and leaves the screen; rendering and entities must survive that
+    env = make("mini", deterministic=True, entities=True, render_mode="ansi")
+    env.reset(seed=0)
+    engine = env.unwrapped.engine
+    engine.set_paddle(engine.width - engine.rules.wall_thickness - engine.paddle_w, 3)
+    ball = engine.balls[0]
+    ball.x, ball.y = engine.width - engine.rules.wall_thickness - 1, 6
+    engine.radius = 2
+    ball.vidx = C.VELOCITY_INDEX[2][(2, -2)]
+    for _ in range(4):
+        obs, _, terminated, _, info = env.step(0)
+        assert obs.shape[:2] == (engine.height, engine.width)
+        assert env.render()
+        if terminated:
+            break

@@ -8,9 +8,12 @@ that loses one ends there (no model can plan through a random draw either).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+import numpy as np
 
 from schemalang.envs.engine import BreakoutEngine
+from schemalang.envs.policies import track_policy
 
 ACTIONS = (0, 1, 2)  # noop, left, right
 
@@ -26,10 +29,18 @@ class OracleResult:
         return self.step is not None
 
 
+def deterministic_copy(engine: BreakoutEngine) -> BreakoutEngine:
+    """A copy of ``engine`` with the slip and the bounce resampling switched off."""
+    copy = engine.clone()
+    copy.rules = replace(engine.rules, bounce_stochasticity=0.0, paddle_slip_probability=0.0)
+    copy.rng = np.random.default_rng(0)  # a respawn in the search must not draw from the game's
+    return copy
+
+
 def earliest_reward(engine: BreakoutEngine, horizon: int) -> OracleResult:
     """The soonest positive reward from ``engine``'s state (which is not modified)."""
     if engine.rules.bounce_stochasticity or engine.rules.paddle_slip_probability:
-        raise ValueError("the oracle needs a deterministic engine (make the env deterministic)")
+        raise ValueError("the oracle needs a deterministic engine (see deterministic_copy)")
     frontier = {engine.key(): (engine, ())}
     visited = 1
     for t in range(1, horizon + 1):
@@ -50,3 +61,36 @@ def earliest_reward(engine: BreakoutEngine, horizon: int) -> OracleResult:
         if not frontier:
             break
     return OracleResult(None, (), visited)
+
+
+class OracleAgent:
+    """The upper-bound baseline: plans on the true engine (made deterministic) with the same
+    horizon as the schema agent, executes, and replans when the game departs from the plan or
+    the plan runs out; with no reward in reach it follows the ball."""
+
+    RETRY = 5  # frames of ball-following before searching again when nothing was in reach
+
+    def __init__(self, horizon: int, seed: int = 0):
+        self.horizon = horizon
+        self.rng = np.random.default_rng(seed)
+        self.plan: list[int] = []
+        self.expected: tuple | None = None
+        self.wait = 0
+
+    def reset(self) -> None:
+        self.plan, self.expected, self.wait = [], None, 0
+
+    def act(self, engine: BreakoutEngine) -> int:
+        if self.wait == 0 and (not self.plan or engine.key() != self.expected):
+            found = earliest_reward(deterministic_copy(engine), self.horizon)
+            self.plan = list(found.actions)
+            self.wait = 0 if found.reachable else self.RETRY
+        if not self.plan:
+            self.expected = None
+            self.wait = max(0, self.wait - 1)
+            return track_policy(engine, self.rng)
+        action = self.plan.pop(0)
+        following = deterministic_copy(engine)
+        following.step(action)
+        self.expected = following.key()
+        return action

@@ -25,9 +25,20 @@ EPILOG = """exit codes:
 
 
 def _subcommand_modules() -> list:
-    from schemalang.cli import check, conformance, fmt, learn, query, rollout, scene, score
+    from schemalang.cli import (
+        check,
+        conformance,
+        evaluate,
+        fmt,
+        learn,
+        play,
+        query,
+        rollout,
+        scene,
+        score,
+    )
 
-    return [rollout, scene, conformance, check, fmt, learn, score, query]
+    return [rollout, scene, conformance, check, fmt, learn, score, query, play, evaluate]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -41,3 +41,18 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
     return value
+
+
+def load_network(model: str, env: str):
+    """The model file compiled against ``env``'s vocabulary (a mismatch is an input error)."""
+    import schemalang
+    from schemalang.agent.collect import vocabulary_of
+    from schemalang.envs import resolve
+    from schemalang.errors import InputError
+
+    variant = resolve(env)
+    program = schemalang.load(model)
+    try:
+        return schemalang.compile_program(program, vocabulary_of(variant.short))
+    except InputError as error:
+        raise InputError(f"{model}: {error} of {variant.env_id}") from None

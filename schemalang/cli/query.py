@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from schemalang.cli.common import emit_json, nonnegative_int, positive_int
+from schemalang.cli.common import emit_json, load_network, nonnegative_int, positive_int
 from schemalang.errors import EXIT_OK, EXIT_TIMEOUT, EXIT_UNREACHABLE, UsageError
 
 GOALS = {
@@ -85,10 +85,8 @@ def _summary(result, goal: str, horizon: int) -> str:
 
 def run(args: argparse.Namespace) -> int:
     import schemalang
-    from schemalang.agent.collect import vocabulary_of
     from schemalang.agent.observe import observe_env, observe_scene, render_state
     from schemalang.envs.scene import load_scene
-    from schemalang.errors import InputError
     from schemalang.fileio import atomic_write_text
     from schemalang.solver.plan import Planner
 
@@ -96,17 +94,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("give either a SCENE file or --env ENV")
     if args.timeout is not None and args.timeout < 0:
         raise UsageError("--timeout must be >= 0")
-    program = schemalang.load(args.model)
+    schemalang.load(args.model)  # a broken model is reported before any state is made
     if args.scene:
         scene = load_scene(args.scene)
         env, state = observe_scene(scene)
     else:
         env, state = observe_env(args.env, args.seed, args.steps)
-    variant = env.unwrapped.name
-    try:
-        network = schemalang.compile_program(program, vocabulary_of(variant))
-    except InputError as error:
-        raise InputError(f"{args.model}: {error}") from None
+    network = load_network(args.model, env.unwrapped.name)
     planner = Planner(network, horizon=args.horizon, solver=args.solver)
     with planner.problem(state) as problem:
         if args.dimacs:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from schemalang.cli.common import add_env_arguments, emit_json, positive_int
+from schemalang.cli.common import add_env_arguments, emit_json, load_network, positive_int
 
 
 def register(subparsers) -> None:
@@ -26,18 +26,11 @@ def _fmt(value: float | None) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import schemalang
-    from schemalang.agent.collect import vocabulary_of
     from schemalang.agent.score import score
     from schemalang.envs import resolve
-    from schemalang.errors import InputError
 
     variant = resolve(args.env)
-    program = schemalang.load(args.model)
-    try:
-        network = schemalang.compile_program(program, vocabulary_of(variant.short))
-    except InputError as error:
-        raise InputError(f"{args.model}: {error} of {variant.env_id}") from None
+    network = load_network(args.model, args.env)
     report = score(network, variant.short, args.frames, args.seed, args.policy, args.deterministic)
     if args.json:
         emit_json({"model": args.model, "env": variant.env_id, **report.to_json()})

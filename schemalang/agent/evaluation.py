@@ -1,0 +1,247 @@
+"""The paper's zero-shot protocol: learn on Mini (and on RandomNegative), play the variations.
+
+Per training seed: a model learned from Mini plays Standard, OffsetPaddle, MiddleWall,
+RandomTarget and Juggling (2500-frame episodes), and a model learned from RandomNegative plays
+HalfNegative (1000-frame episodes), all on the stochastic default engine, with no further
+learning. Baselines measured in the same run: the random policy, and the oracle planner on the
+true engine with the agent's horizon. Scores are per-episode means; a column's figure is the mean
+± std over training seeds. Every model is a file in the output folder, so an interrupted run
+resumes where it stopped (and ``models`` skips training altogether).
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import schemalang
+from schemalang.agent.collect import vocabulary_of
+from schemalang.agent.oracle import OracleAgent
+from schemalang.agent.play import play_episode
+from schemalang.agent.training import LearnJob, run_learn
+from schemalang.envs import make, resolve
+from schemalang.fileio import atomic_write_text
+
+ZERO_SHOT = ("standard", "offset-paddle", "middle-wall", "random-target", "juggling")
+NEGATIVE = "half-negative"
+# Kansky et al. 2017, Table 1 (Schema Networks, zero-shot mean score per episode)
+PAPER = {
+    "standard": 36.33,
+    "offset-paddle": 41.42,
+    "middle-wall": 35.22,
+    "random-target": 21.38,
+    "juggling": -0.11,
+    "half-negative": 5.77,
+}
+
+
+@dataclass
+class Protocol:
+    train_seeds: int = 5
+    frames: int = 100_000  # Mini; RandomNegative gets twice as many (the paper: 200k)
+    episodes: int = 3
+    max_frames: int | None = None  # None: the paper's 2500 (1000 on HalfNegative)
+    horizon: int = 40
+    decision_budget: float = 1.0
+    policy: str = "mixed"
+    curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
+    variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
+    baselines: bool = True
+
+    def episode_frames(self, variant: str) -> int:
+        if self.max_frames is not None:
+            return self.max_frames
+        return 1000 if variant == NEGATIVE else 2500
+
+
+QUICK = Protocol(
+    train_seeds=1,
+    frames=15_000,
+    episodes=1,
+    max_frames=500,
+    curve_points=(0.34, 1.0),
+    variants=("standard", "offset-paddle", "middle-wall", NEGATIVE),
+)
+
+
+@dataclass
+class Results:
+    protocol: dict
+    models: dict[str, list[str]] = field(default_factory=dict)
+    scores: dict[str, list[list[float]]] = field(default_factory=dict)  # variant -> per seed
+    baselines: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    curve: list[tuple[int, float]] = field(default_factory=list)
+    frames_per_second: list[float] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def column(self, variant: str) -> tuple[float, float] | None:
+        per_seed = [statistics.fmean(s) for s in self.scores.get(variant, []) if s]
+        if not per_seed:
+            return None
+        return statistics.fmean(per_seed), statistics.pstdev(per_seed)
+
+
+def _learn(env: str, frames: int, seed: int, policy: str, path: Path, log) -> Path:
+    if not path.exists():  # a finished model is kept: re-running resumes here
+        job = LearnJob(env, frames, seed, policy, deterministic=True)
+        run_learn(job, path, resume=True, log=lambda *a: None)
+        log(f"learned {path.name}")
+    return path
+
+
+def _network(model: Path, variant: str):
+    return schemalang.compile_program(schemalang.load(model), vocabulary_of(variant))
+
+
+def _play(protocol: Protocol, model: Path, variant: str, seed: int) -> tuple[list[float], float]:
+    network = _network(model, variant)
+    scores, frames, seconds = [], 0, 0.0
+    for k in range(protocol.episodes):
+        episode = play_episode(
+            network,
+            variant,
+            1000 * seed + k,
+            max_frames=protocol.episode_frames(variant),
+            horizon=protocol.horizon,
+            decision_budget=protocol.decision_budget,
+        )
+        scores.append(episode.score)
+        frames, seconds = frames + episode.frames, seconds + episode.wall_time
+    return scores, frames / seconds if seconds else 0.0
+
+
+def baseline_episode(variant: str, seed: int, max_frames: int, agent: str, horizon: int) -> float:
+    """One episode of the ``random`` policy or the ``oracle`` planner on the true engine."""
+    env = make(resolve(variant).short, max_episode_steps=max_frames)
+    env.reset(seed=seed)
+    engine = env.unwrapped.engine
+    rng = np.random.default_rng(seed)
+    oracle = OracleAgent(horizon, seed) if agent == "oracle" else None
+    score, done = 0.0, False
+    while not done:
+        action = oracle.act(engine) if oracle else int(rng.integers(3))
+        _, reward, terminated, truncated, _ = env.step(action)
+        score += reward
+        done = terminated or truncated
+    env.close()
+    return score
+
+
+def run_protocol(
+    protocol: Protocol,
+    out: Path,
+    models: list[Path] | None = None,
+    negative_models: list[Path] | None = None,
+    log: Callable[[str], None] = lambda message: None,
+) -> Results:
+    """Run the protocol into ``out`` (models, results.json, results.md, curve.png)."""
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    results = Results(protocol=asdict(protocol))
+    seeds = range(protocol.train_seeds)
+    mini = models or [
+        _learn("mini", protocol.frames, s, protocol.policy, out / f"mini-seed{s}.schema", log)
+        for s in seeds
+    ]
+    results.seconds["train_mini"] = time.perf_counter() - started
+    wants_negative = NEGATIVE in protocol.variants
+    negative = negative_models or (
+        [
+            _learn(
+                "random-negative",
+                2 * protocol.frames,
+                s,
+                protocol.policy,
+                out / f"random-negative-seed{s}.schema",
+                log,
+            )
+            for s in seeds
+        ]
+        if wants_negative
+        else []
+    )
+    results.models = {"mini": [str(m) for m in mini], "random-negative": [str(m) for m in negative]}
+    results.seconds["train"] = time.perf_counter() - started
+    for variant in protocol.variants:
+        chosen = negative if variant == NEGATIVE else mini
+        results.scores[variant] = []
+        for seed, model in enumerate(chosen):
+            scores, fps = _play(protocol, model, variant, seed)
+            results.scores[variant].append(scores)
+            results.frames_per_second.append(fps)
+            log(f"{variant} seed {seed}: {scores}")
+    results.seconds["play"] = time.perf_counter() - started - results.seconds["train"]
+    if protocol.baselines:
+        for variant in protocol.variants:
+            frames = protocol.episode_frames(variant)
+            results.baselines[variant] = {
+                agent: [
+                    baseline_episode(variant, 1000 + k, frames, agent, protocol.horizon)
+                    for k in range(protocol.episodes)
+                ]
+                for agent in ("random", "oracle")
+            }
+            log(f"{variant} baselines: {results.baselines[variant]}")
+    if not models:
+        for fraction in protocol.curve_points:
+            frames = max(1000, int(protocol.frames * fraction))
+            path = (
+                mini[0]
+                if frames == protocol.frames
+                else _learn("mini", frames, 0, protocol.policy, out / f"mini-{frames}.schema", log)
+            )
+            scores, _ = _play(protocol, path, "mini", 0)
+            results.curve.append((frames, statistics.fmean(scores)))
+    results.seconds["total"] = time.perf_counter() - started
+    write_results(results, out)
+    return results
+
+
+def _cell(value: tuple[float, float] | None) -> str:
+    return "—" if value is None else f"{value[0]:.2f} ± {value[1]:.2f}"
+
+
+def markdown_table(results: Results) -> str:
+    p = results.protocol
+    lines = [
+        f"Training: {p['train_seeds']} seed(s), {p['frames']:,} frames of Mini "
+        f"({2 * p['frames']:,} of RandomNegative), {p['policy']} policy, deterministic engine. "
+        f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
+        f"horizon {p['horizon']}.",
+        "",
+        "| variant | schemalang (mean ± std over seeds) | paper (Schema Networks) | random | "
+        "oracle planner |",
+        "|---|---|---|---|---|",
+    ]
+    for variant in results.scores:
+        base = results.baselines.get(variant, {})
+
+        def mean(agent: str, base=base) -> str:
+            values = base.get(agent)
+            return f"{statistics.fmean(values):.2f}" if values else "—"
+
+        lines.append(
+            f"| {variant} | {_cell(results.column(variant))} | {PAPER.get(variant, '—')} | "
+            f"{mean('random')} | {mean('oracle')} |"
+        )
+    if results.frames_per_second:
+        lines += ["", f"Agent speed: {statistics.fmean(results.frames_per_second):.0f} frames/s."]
+    lines.append(f"Wall time: {results.seconds.get('total', 0):.0f} s.")
+    return "\n".join(lines) + "\n"
+
+
+def write_results(results: Results, out: Path) -> None:
+    from schemalang.agent.media import write_line_plot
+
+    atomic_write_text(out / "results.json", json.dumps(asdict(results), indent=1) + "\n")
+    atomic_write_text(out / "results.md", markdown_table(results))
+    if len(results.curve) > 0:
+        write_line_plot(
+            out / "curve.png", {"Mini score": [(float(f), s) for f, s in results.curve]}
+        )

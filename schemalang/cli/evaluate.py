@@ -1,0 +1,70 @@
+"""``schemalang eval``: the paper's training + zero-shot evaluation protocol, as tables."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+from schemalang.cli.common import emit_json, positive_int
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "eval",
+        help="train on Mini, play the variations zero-shot; write the tables (quick by default)",
+        description="The paper's protocol: learn Mini per training seed, play Standard, "
+        "OffsetPaddle, MiddleWall, RandomTarget, Juggling zero-shot; learn RandomNegative, play "
+        "HalfNegative; random and oracle baselines. Without --full a quick preset runs (1 seed, "
+        "15k frames, 500-frame episodes, four variants). Writes results.md, results.json and "
+        "curve.png into -o DIR; models are kept there, so a re-run resumes.",
+    )
+    parser.add_argument("--full", action="store_true", help="the whole protocol (long)")
+    parser.add_argument("--train-seeds", type=positive_int, help="(full: 5)")
+    parser.add_argument("--frames", type=positive_int, help="Mini training frames (full: 100000)")
+    parser.add_argument("--episodes", type=positive_int, help="per seed and variant (full: 3)")
+    parser.add_argument("--max-frames", type=positive_int, help="frames per episode")
+    parser.add_argument("--horizon", type=positive_int, help="planning horizon (default 40)")
+    parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
+    parser.add_argument(
+        "--negative-models", nargs="+", type=Path, help="trained RandomNegative models"
+    )
+    parser.add_argument("--no-baselines", action="store_true", help="skip random and oracle")
+    parser.add_argument("-o", "--output", type=Path, default=Path("eval-results"), help="folder")
+    parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from schemalang.agent.evaluation import QUICK, Protocol, markdown_table, run_protocol
+
+    protocol = Protocol() if args.full else QUICK
+    overrides = {
+        "train_seeds": args.train_seeds,
+        "frames": args.frames,
+        "episodes": args.episodes,
+        "max_frames": args.max_frames,
+        "horizon": args.horizon,
+    }
+    protocol = dataclasses.replace(protocol, **{k: v for k, v in overrides.items() if v})
+    if args.no_baselines:
+        protocol = dataclasses.replace(protocol, baselines=False)
+    for path in (*(args.models or ()), *(args.negative_models or ())):
+        if not path.exists():
+            from schemalang.errors import InputError
+
+            raise InputError(f"{path}: no such model file")
+    results = run_protocol(
+        protocol,
+        args.output,
+        models=args.models,
+        negative_models=args.negative_models,
+        log=lambda message: print(f"eval: {message}", file=sys.stderr, flush=True),
+    )
+    if args.json:
+        emit_json(dataclasses.asdict(results))
+    else:
+        sys.stdout.write(markdown_table(results))
+        print(f"written: {args.output}/results.md, results.json, curve.png")
+    return 0
