@@ -271,5 +271,6 @@ def test_a_ball_that_leaves_the_screen_through_the_paddle_is_not_drawn():
         obs, _, terminated, _, info = env.step(0)
         assert obs.shape[:2] == (engine.height, engine.width)
         assert env.render()
+        assert info["entities"].shape[1:] == (engine.height, engine.width)
         if terminated:
             break
