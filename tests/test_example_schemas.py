@@ -8,7 +8,7 @@ from schemalang.envs import make
 from schemalang.envs.policies import track_policy
 
 import schemalang
-from schemalang.network import ACTIVATE, DEACTIVATE
+from schemalang.network import ACTIVATE, DEACTIVATE, REWARD
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
 
@@ -20,7 +20,7 @@ def test_flight_rules_predict_the_engine(short):
     network = schemalang.compile_program(program, env.unwrapped.vocabulary.names)
     _, info = env.reset(seed=11)
     rng = np.random.default_rng(3)
-    fired_ball = covered_flights = flights = 0
+    fired_ball = covered_flights = flights = rewards_fired = 0
     ball = network.attributes.index("ball")
     sped_up = False
     for _ in range(1500):
@@ -29,7 +29,7 @@ def test_flight_rules_predict_the_engine(short):
         action = track_policy(env.unwrapped.engine, rng)
         firing = network.fire(state, action)
         radius = info["radius"]
-        _, _, terminated, _, info = env.step(action)
+        _, reward, terminated, _, info = env.step(action)
         if info["respawned"]:
             _, info = env.reset(seed=int(rng.integers(1 << 30)))
             continue
@@ -39,6 +39,9 @@ def test_flight_rules_predict_the_engine(short):
             sped_up = info["radius"] != radius
             continue
         sped_up = info["radius"] != radius
+        if (network.head_kind[firing.schema] == REWARD).any():  # a predicted reward is real
+            assert reward > 0
+            rewards_fired += 1
         after = info["entities"]
         kinds = network.head_kind[firing.schema]
         heads = network.head_index[firing.schema]
@@ -64,3 +67,4 @@ def test_flight_rules_predict_the_engine(short):
             _, info = env.reset(seed=int(rng.integers(1 << 30)))
     assert fired_ball > 100
     assert flights > 100 and covered_flights == flights
+    assert rewards_fired > 0

@@ -18,18 +18,12 @@ from schemalang.agent.oracle import earliest_reward
 from schemalang.cli import main
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
-# the hand-written flight model, plus: a ball about to enter a brick pixel diagonally pays
-HITS = "".join(
-    f"schema hit_{name}_{side}: ball & moving[{sx},1] & {name}@({sx},1) -> reward positive\n"
-    for name in ("red", "orange", "yellow", "green", "blue", "tan")
-    for side, sx in (("left", -1), ("right", 1))
-)
 
 
 @pytest.fixture
 def model(tmp_path) -> Path:
     path = tmp_path / "model.schema"
-    path.write_text(EXAMPLE.read_text() + HITS)
+    path.write_text(EXAMPLE.read_text())  # flight, wall bounces, diagonal brick hits
     return path
 
 
