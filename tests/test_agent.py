@@ -1,0 +1,130 @@
+"""The planner on the real game, the agent, play, the oracle and the evaluation protocol."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import schemalang
+from schemalang.agent.agent import PlanningAgent
+from schemalang.agent.evaluation import Protocol, run_protocol
+from schemalang.agent.media import write_line_plot
+from schemalang.agent.observe import observe_env
+from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
+from schemalang.cli import main
+from schemalang.envs import constants as C
+from schemalang.envs import make
+from schemalang.solver.plan import Planner
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
+HORIZON = 40
+
+
+def network_for(env):
+    return schemalang.compile_program(schemalang.load(EXAMPLE), env.unwrapped.vocabulary.names)
+
+
+def within_the_example(engine, step: int) -> bool:
+    """Whether doing nothing gets the reward at ``step`` by what the example model knows: a
+    speed-1 flight with side / top wall bounces, ending diagonally up in a non-red brick."""
+    game = deterministic_copy(engine)
+    game.record_events = True
+    for t in range(1, step + 1):
+        if game.radius != 1 or len(game.balls) != 1:
+            return False
+        ball = game.balls[0]
+        vx, vy = C.VELOCITIES[1][ball.vidx]
+        target = game.brick_at[(ball.y + vy) * game.width + ball.x + vx]
+        reward, _ = game.step(0)
+        kinds = {(e[1], e[2] if len(e) > 2 else None) for e in game.report.events}
+        if reward > 0:
+            brick = engine.bricks[target] if target >= 0 else None
+            return t == step and vy == 1 and brick is not None and brick.color != C.BALL_COLOR
+        if not kinds <= {("bounce_x", "side_wall"), ("bounce_y", "top_wall")}:
+            return False
+    return False
+
+
+@pytest.mark.parametrize("variant", ["mini", "standard", "middle-wall", "offset-paddle"])
+def test_plans_match_the_oracle_and_the_real_game(variant):
+    """The hand-written model is exact for flights and diagonal hits: wherever the oracle's
+    soonest reward needs no paddle, the planner finds the same step; every plan it returns,
+    played in the real deterministic game, gets the reward at the step it promised."""
+    rng = np.random.default_rng(5)
+    compared = played = 0
+    for scene in range(20):
+        env, state = observe_env(variant, seed=scene, steps=int(rng.integers(5, 150)))
+        engine = env.unwrapped.engine
+        if not engine.balls:
+            continue
+        network = network_for(env)
+        result = Planner(network, horizon=HORIZON).earliest(state, timeout=30)
+        oracle = earliest_reward(deterministic_copy(engine), HORIZON)
+        if oracle.reachable and within_the_example(engine, oracle.step):
+            assert result.reachable and result.step == oracle.step
+            compared += 1
+        if result.reachable:
+            assert oracle.reachable and oracle.step <= result.step
+            game = deterministic_copy(engine)
+            rewards = [game.step(network.actions.index(a))[0] for a in result.actions]
+            assert rewards[result.step - 1] > 0
+            played += 1
+    assert compared >= 2 and played >= 2
+
+
+def test_the_agent_gets_the_rewards_it_plans_for():
+    env, state = observe_env("standard", seed=0, steps=80)  # the ball is on its way up
+    network = network_for(env)
+    promised = Planner(network, horizon=HORIZON).earliest(state).step
+    agent = PlanningAgent(network, horizon=HORIZON)
+    for t in range(1, promised + 1):
+        _, reward, _, _, info = env.step(agent.act(state))
+        state = info["entities"]
+        assert (reward > 0) == (t == promised)
+    assert agent.stats.decisions == 1  # the plan held all the way
+
+
+def test_play_cli_prints_scores_json_and_records_a_gif(tmp_path, capsys):
+    gif = tmp_path / "game.gif"
+    args = ["play", str(EXAMPLE), "mini", "--max-frames", "40", "--deterministic"]
+    assert main([*args, "--record", str(gif), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["episodes"][0]["frames"] == 40 and "mean" in report
+    assert gif.read_bytes()[:6] == b"GIF89a"
+    assert main([*args, "--episodes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("episode ") == 2 and "mean" in out
+
+
+def test_oracle_agent_plays_a_deterministic_copy():
+    env = make("mini", max_episode_steps=300)
+    env.reset(seed=1)
+    engine = env.unwrapped.engine
+    agent, score, done = OracleAgent(HORIZON), 0.0, False
+    while not done:
+        _, reward, terminated, truncated, _ = env.step(agent.act(engine))
+        score, done = score + reward, terminated or truncated
+    assert score >= 3  # it aims every serve at a brick
+
+
+def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
+    protocol = Protocol(
+        train_seeds=1,
+        episodes=1,
+        max_frames=30,
+        variants=("standard", "half-negative"),
+        horizon=20,
+    )
+    results = run_protocol(protocol, tmp_path, models=[EXAMPLE], negative_models=[EXAMPLE])
+    table = (tmp_path / "results.md").read_text()
+    assert "| standard |" in table and "36.33" in table and "| half-negative |" in table
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["scores"]["standard"] == results.scores["standard"]
+    assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
+
+
+def test_line_plot_is_a_png(tmp_path):
+    path = tmp_path / "curve.png"
+    write_line_plot(path, {"score": [(1000, 1.0), (2000, 3.5)]})
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
