@@ -5,6 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from schemalang.envs import constants as C
+from schemalang.envs import make
+from schemalang.solver.plan import Planner
 
 import schemalang
 from schemalang.agent.agent import PlanningAgent
@@ -13,9 +16,6 @@ from schemalang.agent.media import write_line_plot
 from schemalang.agent.observe import observe_env
 from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
 from schemalang.cli import main
-from schemalang.envs import constants as C
-from schemalang.envs import make
-from schemalang.solver.plan import Planner
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
 HORIZON = 40
