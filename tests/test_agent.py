@@ -128,3 +128,28 @@ def test_line_plot_is_a_png(tmp_path):
     path = tmp_path / "curve.png"
     write_line_plot(path, {"score": [(1000, 1.0), (2000, 3.5)]})
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_training_by_planning_resumes_to_the_same_model(tmp_path):
+    from schemalang.agent.train import TrainJob, run_train
+
+    job = TrainJob("mini", 500, 0, rounds=1, agent_share=0.2, horizon=12)
+    whole = tmp_path / "whole.schema"
+    report = run_train(job, whole, workers=1)
+    assert [r["round"] for r in report["rounds"]] == [0, 1]
+    assert report["rounds"][1]["frames"] == 500 and report["rounds"][1]["score"] is not None
+
+    class Killed(Exception):
+        pass
+
+    def die_after_round_0(message):
+        if message.startswith("round 0"):
+            raise Killed
+
+    cut = tmp_path / "cut.schema"
+    with pytest.raises(Killed):
+        run_train(job, cut, workers=1, log=die_after_round_0)
+    assert not cut.exists() and (tmp_path / "cut.schema.train" / "state.pkl").exists()
+    run_train(job, cut, resume=True, workers=1)
+    assert cut.read_text() == whole.read_text()
+    assert not (tmp_path / "cut.schema.train").exists()

@@ -37,9 +37,15 @@ class Transition:
 
 
 def transitions(
-    env_name: str, frames: int, seed: int, policy: str = "track", deterministic: bool = False
+    env_name: str,
+    frames: int,
+    seed: int,
+    policy: str = "track",
+    deterministic: bool = False,
+    chooser: Callable[[np.ndarray], int] | None = None,
 ):
-    """Yield ``frames`` transitions of ``env_name`` played by ``policy``; ``None`` between episodes.
+    """Yield ``frames`` transitions of ``env_name`` played by ``policy`` (or by ``chooser``, which
+    sees the entity state: the planning agent); ``None`` between episodes.
 
     A transition is unpredictable from entity states when the previous step sped the ball up
     (its velocity index is re-read in the new table) or respawned it (its motion is unknown).
@@ -47,14 +53,14 @@ def transitions(
     """
     variant = resolve(env_name)
     env = make(variant.short, entities=True, deterministic=deterministic)
-    act = get_policy(policy)
+    act = get_policy(policy) if chooser is None else None
     drawn = _drawn_attributes(env.unwrapped.vocabulary.names)
     rng = np.random.default_rng([seed, 7])
     episode = 0
     _, info = env.reset(seed=seed * 100_003 + episode)
     state, radius, sped_up, respawned = info["entities"], info["radius"], False, False
     for _ in range(frames):
-        action = act(env.unwrapped.engine, rng)
+        action = chooser(state) if act is None else act(env.unwrapped.engine, rng)
         _, reward, terminated, truncated, info = env.step(action)
         nxt = info["entities"]
         masked = None
@@ -94,13 +100,23 @@ def collect_rows(
 ) -> Dataset:
     """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``)."""
     vocabulary = vocabulary_of(env_name)
-    outside = np.isin(vocabulary, OUTSIDE)
-    store = RowStore(len(vocabulary), outside, window)
+    store = RowStore(len(vocabulary), np.isin(vocabulary, OUTSIDE), window)
+    add_transitions(store, transitions(env_name, frames, seed, policy, deterministic), progress)
+    return store.dataset()
+
+
+def add_transitions(
+    store: RowStore, stream, progress: Callable[[int], None] | None = None, on_episode=None
+) -> None:
+    """Feed a :func:`transitions` stream into ``store``; ``on_episode`` is called between
+    episodes (e.g. to reset an agent)."""
     started = False
     done = 0
-    for item in transitions(env_name, frames, seed, policy, deterministic):
+    for item in stream:
         if item is None:
             started = False
+            if on_episode:
+                on_episode()
             continue
         if not started:
             store.start_episode(item.state)
@@ -115,4 +131,3 @@ def collect_rows(
         done += 1
         if progress and done % 1000 == 0:
             progress(done)
-    return store.dataset()

@@ -106,9 +106,14 @@ def run_learn(
     resume: bool = False,
     workers: int = 0,
     log: Callable[[str, int, int | None], None] | None = None,
+    dataset: Dataset | None = None,
+    comment: str | None = None,
 ) -> dict:
     """Learn a model for ``job`` into ``output`` with ``workers`` processes (0: one per core);
-    returns a report (rows, targets, schemas). The result does not depend on ``workers``."""
+    returns a report (rows, targets, schemas). The result does not depend on ``workers``.
+
+    ``dataset`` gives rows collected elsewhere (training by planning) instead of collecting
+    them for ``job``; ``comment`` replaces the file's header line."""
     global _LEARNER
     ckpt = checkpoint_dir(output)
     meta_path, rows_path, done_path = ckpt / "job.json", ckpt / "rows.npz", ckpt / "targets.json"
@@ -122,7 +127,9 @@ def run_learn(
     ckpt.mkdir(parents=True, exist_ok=True)
     atomic_write_text(meta_path, json.dumps(asdict(job), indent=1))
     vocabulary = vocabulary_of(job.env)
-    if rows_path.exists():
+    if dataset is not None:
+        pass
+    elif rows_path.exists():
         dataset = _load_dataset(rows_path)
     else:
 
@@ -174,11 +181,13 @@ def run_learn(
         schemas += parse(text, check=False).schemas if text else []
     header = program_header(vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach)
     mode = "deterministic" if job.deterministic else "stochastic"
-    comment = (
+    default_comment = (
         f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
         f"policy, seed {job.seed}); window radius {job.radius}, arms {job.arm_x}x{job.arm_y}."
     )
-    program = N.Program(header + tuple(schemas), header=(comment,))
+    program = N.Program(
+        header + tuple(schemas), header=(f" {comment}" if comment else default_comment,)
+    )
     atomic_write_text(output, dumps(program))
     shutil.rmtree(ckpt, ignore_errors=True)
     reports = [r for name in names for r in finished[name]["reports"]]

@@ -36,9 +36,10 @@ def _subcommand_modules() -> list:
         rollout,
         scene,
         score,
+        train,
     )
 
-    return [rollout, scene, conformance, check, fmt, learn, score, query, play, evaluate]
+    return [rollout, scene, conformance, check, fmt, learn, train, score, query, play, evaluate]
 
 
 def build_parser() -> argparse.ArgumentParser:
