@@ -11,6 +11,7 @@ from schemalang.solver.plan import Planner
 
 import schemalang
 from schemalang.agent.agent import PlanningAgent
+from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.evaluation import Protocol, run_protocol
 from schemalang.agent.media import write_line_plot
 from schemalang.agent.observe import observe_env
@@ -153,3 +154,36 @@ def test_training_by_planning_resumes_to_the_same_model(tmp_path):
     run_train(job, cut, resume=True, workers=1)
     assert cut.read_text() == whole.read_text()
     assert not (tmp_path / "cut.schema.train").exists()
+
+
+# `schemalang learn mini --frames 100000 --seed 0 --deterministic --policy mixed`, gzipped
+LEARNED = Path(__file__).resolve().parent / "data" / "mini-100k-mixed.schema.gz"
+
+
+@pytest.fixture(scope="module")
+def learned_program():
+    import gzip
+
+    return schemalang.parse(gzip.decompress(LEARNED.read_bytes()).decode(), str(LEARNED))
+
+
+def test_a_model_learned_on_mini_plans_like_the_oracle(learned_program):
+    """Zero-shot: on states of four variants, the soonest reward the learned model plans for is
+    the true engine's (breadth-first oracle), and the plan gets it in the real game."""
+    reachable = 0
+    for variant in ("mini", "standard", "middle-wall", "offset-paddle"):
+        network = schemalang.compile_program(learned_program, vocabulary_of(variant))
+        planner = Planner(network, horizon=HORIZON)
+        rng = np.random.default_rng(11)
+        for scene in range(8):
+            env, state = observe_env(variant, seed=scene, steps=int(rng.integers(5, 200)))
+            engine = env.unwrapped.engine
+            oracle = earliest_reward(deterministic_copy(engine), HORIZON)
+            result = planner.earliest(state, timeout=60)
+            assert result.step == oracle.step, (variant, scene)
+            if result.reachable:
+                game = deterministic_copy(engine)
+                rewards = [game.step(network.actions.index(a))[0] for a in result.actions]
+                assert rewards[result.step - 1] > 0
+                reachable += 1
+    assert reachable >= 8
