@@ -44,7 +44,8 @@ PAPER = {
 @dataclass
 class Protocol:
     train_seeds: int = 5
-    frames: int = 100_000  # Mini; RandomNegative gets twice as many (the paper: 200k)
+    frames: int = 100_000  # Mini
+    negative_frames: int | None = None  # RandomNegative; None: twice ``frames`` (the paper)
     episodes: int = 3
     max_frames: int | None = None  # None: the paper's 2500 (1000 on HalfNegative)
     horizon: int = 40
@@ -62,10 +63,11 @@ class Protocol:
 
 QUICK = Protocol(
     train_seeds=1,
-    frames=15_000,
+    frames=10_000,
+    negative_frames=8_000,
     episodes=1,
-    max_frames=500,
-    curve_points=(0.34, 1.0),
+    max_frames=400,
+    curve_points=(0.4, 1.0),
     variants=("standard", "offset-paddle", "middle-wall", NEGATIVE),
 )
 
@@ -155,7 +157,7 @@ def run_protocol(
         [
             _learn(
                 "random-negative",
-                2 * protocol.frames,
+                protocol.negative_frames or 2 * protocol.frames,
                 s,
                 protocol.policy,
                 out / f"random-negative-seed{s}.schema",
@@ -211,7 +213,8 @@ def markdown_table(results: Results) -> str:
     p = results.protocol
     lines = [
         f"Training: {p['train_seeds']} seed(s), {p['frames']:,} frames of Mini "
-        f"({2 * p['frames']:,} of RandomNegative), {p['policy']} policy, deterministic engine. "
+        f"({p['negative_frames'] or 2 * p['frames']:,} of RandomNegative), {p['policy']} policy, "
+        "deterministic engine. "
         f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
         f"horizon {p['horizon']}.",
         "",
