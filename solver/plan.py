@@ -39,7 +39,8 @@ class Status(enum.Enum):
 class Stats:
     """What a query cost; clause counts before folding, after folding, and as emitted."""
 
-    horizon: int = 0
+    horizon: int = 0  # the horizon answered for ...
+    requested_horizon: int = 0  # ... and the one asked (more if memory cut the unrolling)
     variables: int = 0
     clauses_naive: int = 0
     clauses_folded: int = 0

@@ -64,6 +64,7 @@ class Unrolled:
     steps: list[Step]
     top: int  # the highest variable id in use
     naive_clauses: int  # clauses of the full grounding with nothing folded
+    requested: int  # the horizon asked for (``horizon`` is less if the budget cut it)
 
     @property
     def horizon(self) -> int:
@@ -201,8 +202,17 @@ def _naive_clauses_per_step(network: Network, cells: int) -> int:
     return gates + frames + rewards + 1 + n_act * (n_act - 1) // 2
 
 
-def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
-    """Ground ``network`` for ``horizon`` steps from ``state``, folding what the pass decides."""
+MAX_GROUNDINGS = 4_000_000  # unknown groundings kept in all (~150 bytes each)
+
+
+def unroll(
+    network: Network, state: np.ndarray, horizon: int, max_groundings: int = MAX_GROUNDINGS
+) -> Unrolled:
+    """Ground ``network`` for ``horizon`` steps from ``state``, folding what the pass decides.
+
+    When the unknown groundings would pass ``max_groundings``, the unrolling stops at the last
+    step that fits: the result's ``horizon`` is then shorter than asked (memory is bounded; an
+    imprecise model can make the unknown region explode over long horizons)."""
     network._check_state(state)
     n_attr, height, width = state.shape
     cells = height * width
@@ -223,7 +233,10 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
     var_of = np.full(n_attr * cells + 2, -1, dtype=np.int64)  # flat entry -> index in its layer
     next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same for the next layer
     flags = _Flags(n_attr * cells)
+    kept = 0
     for _t in range(horizon):
+        if kept + firings.keys.size > max_groundings:
+            break  # a step's unknown groundings are a subset of its firings
         actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
         top += n_act
         var_of[layer.unknown] = np.arange(layer.unknown.size)
@@ -260,6 +273,7 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
         g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]]).astype(np.int32)
+        kept += g_schema.size
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size
 
@@ -324,5 +338,5 @@ def unroll(network: Network, state: np.ndarray, horizon: int) -> Unrolled:
         firings.update(candidates[now_may != was_may], flat_may)
         layer = Layer(next_unknown, x_var)
         layers.append(layer)
-    naive = _naive_clauses_per_step(network, cells) * horizon
-    return Unrolled(network, state.shape, layers, steps, top, naive)
+    naive = _naive_clauses_per_step(network, cells) * len(steps)
+    return Unrolled(network, state.shape, layers, steps, top, naive, horizon)

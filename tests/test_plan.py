@@ -182,3 +182,19 @@ def test_unknown_and_unsafe_solvers_are_refused():
         SatSolver("nope")
     with pytest.raises(UsageError, match="ignores assumptions"):
         SatSolver("ks")
+
+
+def test_a_grounding_budget_cuts_the_horizon_instead_of_memory():
+    from schemalang.solver.unroll import unroll
+
+    program = parse(
+        DECLS + "schema spread: a@(-1,0) & right -> a\nschema goal: a & wall -> reward r\n"
+    )
+    state = np.zeros((3, 1, 30), dtype=bool)
+    state[0, 0, 0] = True
+    state[2, 0, 29] = True
+    network = compile_program(program)
+    assert unroll(network, state, 40).horizon == 40
+    cut = unroll(network, state, 40, max_groundings=50)
+    assert 0 < cut.horizon < 40 and cut.requested == 40
+    assert sum(s.g_var.size for s in cut.steps) <= 50

@@ -63,6 +63,16 @@ def _exit_code(result, goal: str) -> int:
 
 
 def _summary(result, goal: str, horizon: int) -> str:
+
+    if result.stats.horizon < horizon:
+        horizon = result.stats.horizon
+        note = f"\n(the grounding budget cut the horizon from {result.stats.requested_horizon})"
+    else:
+        note = ""
+    return _answer(result, goal, horizon) + note
+
+
+def _answer(result, goal: str, horizon: int) -> str:
     from schemalang.solver.plan import Status
 
     if result.status is Status.TIMEOUT:
