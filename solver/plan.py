@@ -24,7 +24,7 @@ import numpy as np
 from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
-from schemalang.solver.unroll import Unrolled, prev_vars, unroll
+from schemalang.solver.unroll import MAX_GROUNDINGS, Unrolled, prev_vars, unroll
 
 from schemalang.network import Network
 
@@ -106,16 +106,26 @@ class _Deadline:
 class Problem:
     """One observed state unrolled for a horizon, with its own incremental solver."""
 
-    def __init__(self, network: Network, state: np.ndarray, horizon: int, solver: str):
+    def __init__(
+        self,
+        network: Network,
+        state: np.ndarray,
+        horizon: int,
+        solver: str,
+        max_groundings: int = MAX_GROUNDINGS,
+    ):
         if horizon < 1:
             raise ValueError("the horizon must be at least 1")
         start = time.perf_counter()
         self.network = network
-        self.horizon = horizon
-        self.unrolled: Unrolled = unroll(network, state, horizon)
+        self.unrolled: Unrolled = unroll(network, state, horizon, max_groundings)
+        self.horizon = self.unrolled.horizon  # shorter than asked if the grounding budget cut it
         self.state = state
         self.stats = Stats(
-            horizon=horizon, solver=solver, clauses_naive=self.unrolled.naive_clauses
+            horizon=self.horizon,
+            requested_horizon=horizon,
+            solver=solver,
+            clauses_naive=self.unrolled.naive_clauses,
         )
         self.stats.unroll_time = time.perf_counter() - start
         self.sat = SatSolver(solver)
@@ -427,15 +437,24 @@ class Problem:
 class Planner:
     """Planning on one network; each query grounds the observed state afresh."""
 
-    def __init__(self, network: Network, *, horizon: int = 50, solver: str = DEFAULT_SOLVER):
+    def __init__(
+        self,
+        network: Network,
+        *,
+        horizon: int = 50,
+        solver: str = DEFAULT_SOLVER,
+        max_groundings: int = MAX_GROUNDINGS,
+    ):
         SatSolver(solver).close()  # refuse a bad solver name now, not at the first query
         self.network = network
         self.horizon = horizon
         self.solver = solver
+        self.max_groundings = max_groundings
 
     def problem(self, state: np.ndarray, horizon: int | None = None) -> Problem:
         """The state unrolled for ``horizon`` steps; use it as a context manager."""
-        return Problem(self.network, state, horizon or self.horizon, self.solver)
+        h = horizon or self.horizon
+        return Problem(self.network, state, h, self.solver, self.max_groundings)
 
     def earliest(self, state, horizon: int | None = None, timeout: float | None = None):
         """The soonest reachable positive reward from ``state``."""

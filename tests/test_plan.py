@@ -198,3 +198,17 @@ def test_a_grounding_budget_cuts_the_horizon_instead_of_memory():
     cut = unroll(network, state, 40, max_groundings=50)
     assert 0 < cut.horizon < 40 and cut.requested == 40
     assert sum(s.g_var.size for s in cut.steps) <= 50
+
+
+def test_a_cut_horizon_is_answered_for_what_was_unrolled():
+    program = parse(
+        DECLS + "schema spread: a@(-1,0) & right -> a\nschema goal: a & wall -> reward r\n"
+    )
+    state = np.zeros((3, 1, 30), dtype=bool)
+    state[0, 0, 0] = True
+    state[2, 0, 29] = True
+    network = compile_program(program)
+    with Planner(network, horizon=40, max_groundings=50).problem(state) as problem:
+        result = problem.decide()
+    assert result.stats.requested_horizon == 40 and result.stats.horizon < 40
+    assert result.status is Status.UNREACHABLE
