@@ -54,6 +54,14 @@ def run(args: argparse.Namespace) -> int:
     from schemalang.agent.play import play_episode
     from schemalang.envs import resolve
 
+    from pathlib import Path
+
+    from schemalang.errors import InputError, UsageError
+
+    if args.decision_budget is not None and args.decision_budget < 0:
+        raise UsageError("--decision-budget must be >= 0")
+    if args.record and not Path(args.record).resolve().parent.is_dir():
+        raise InputError(f"{args.record}: its folder does not exist")
     variant = resolve(args.env)
     network = load_network(args.model, args.env)
     frames = [] if args.record else None
