@@ -50,12 +50,11 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from schemalang.agent.media import write_gif
     from schemalang.agent.play import play_episode
     from schemalang.envs import resolve
-
-    from pathlib import Path
-
     from schemalang.errors import InputError, UsageError
 
     if args.decision_budget is not None and args.decision_budget < 0:
