@@ -120,6 +120,7 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     results = run_protocol(protocol, tmp_path, models=[EXAMPLE], negative_models=[EXAMPLE])
     table = (tmp_path / "results.md").read_text()
     assert "| standard |" in table and "36.33" in table and "| half-negative |" in table
+    assert table.startswith("Models given: ")
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["scores"]["standard"] == results.scores["standard"]
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}

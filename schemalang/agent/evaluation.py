@@ -81,6 +81,7 @@ class Results:
     curve: list[tuple[int, float]] = field(default_factory=list)
     frames_per_second: list[float] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
+    trained: bool = True  # False when the models were given
 
     def column(self, variant: str) -> tuple[float, float] | None:
         per_seed = [statistics.fmean(s) for s in self.scores.get(variant, []) if s]
@@ -145,7 +146,7 @@ def run_protocol(
     """Run the protocol into ``out`` (models, results.json, results.md, curve.png)."""
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    results = Results(protocol=asdict(protocol))
+    results = Results(protocol=asdict(protocol), trained=not models)
     seeds = range(protocol.train_seeds)
     mini = models or [
         _learn("mini", protocol.frames, s, protocol.policy, out / f"mini-seed{s}.schema", log)
@@ -211,11 +212,20 @@ def _cell(value: tuple[float, float] | None) -> str:
 
 def markdown_table(results: Results) -> str:
     p = results.protocol
+    if results.trained:
+        training = (
+            f"Training: {p['train_seeds']} seed(s), {p['frames']:,} frames of Mini "
+            f"({p['negative_frames'] or 2 * p['frames']:,} of RandomNegative), {p['policy']} "
+            "policy, deterministic engine. "
+        )
+    else:
+        training = (
+            "Models given: "
+            + ", ".join(f"{k}: {', '.join(v)}" for k, v in results.models.items() if v)
+            + ". "
+        )
     lines = [
-        f"Training: {p['train_seeds']} seed(s), {p['frames']:,} frames of Mini "
-        f"({p['negative_frames'] or 2 * p['frames']:,} of RandomNegative), {p['policy']} policy, "
-        "deterministic engine. "
-        f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
+        training + f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
         f"horizon {p['horizon']}.",
         "",
         "| variant | schemalang (mean ± std over seeds) | paper (Schema Networks) | random | "
