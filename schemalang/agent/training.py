@@ -88,6 +88,23 @@ def _load_dataset(path: Path) -> Dataset:
         )
 
 
+def _cached_or_collected(job: LearnJob, rows_path: Path, log) -> Dataset:
+    """The job's rows: from the checkpoint if a killed run left them, else collected now."""
+    if rows_path.exists():
+        return _load_dataset(rows_path)
+
+    def collected(done: int) -> None:
+        if log:
+            log("collect", done, job.frames)
+
+    window = Window(job.radius, job.arm_x, job.arm_y)
+    dataset = collect_rows(
+        job.env, job.frames, job.seed, job.policy, job.deterministic, window, progress=collected
+    )
+    _save_dataset(dataset, rows_path)
+    return dataset
+
+
 _LEARNER: Learner | None = None  # inherited by forked workers
 
 
@@ -127,21 +144,8 @@ def run_learn(
     ckpt.mkdir(parents=True, exist_ok=True)
     atomic_write_text(meta_path, json.dumps(asdict(job), indent=1))
     vocabulary = vocabulary_of(job.env)
-    if dataset is not None:
-        pass
-    elif rows_path.exists():
-        dataset = _load_dataset(rows_path)
-    else:
-
-        def collected(done: int) -> None:
-            if log:
-                log("collect", done, job.frames)
-
-        window = Window(job.radius, job.arm_x, job.arm_y)
-        dataset = collect_rows(
-            job.env, job.frames, job.seed, job.policy, job.deterministic, window, progress=collected
-        )
-        _save_dataset(dataset, rows_path)
+    if dataset is None:
+        dataset = _cached_or_collected(job, rows_path, log)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
     config = LearnConfig(budget=job.budget, min_support=job.min_support)
     learner = Learner(dataset, vocabulary, ACTIONS, config)
