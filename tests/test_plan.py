@@ -184,16 +184,21 @@ def test_unknown_and_unsafe_solvers_are_refused():
         SatSolver("ks")
 
 
-def test_a_grounding_budget_cuts_the_horizon_instead_of_memory():
-    from schemalang.solver.unroll import unroll
-
+def spreading_world():
+    """A cell that spreads right under `right`, and a reward at the far wall: 29 steps away."""
     program = parse(
         DECLS + "schema spread: a@(-1,0) & right -> a\nschema goal: a & wall -> reward r\n"
     )
     state = np.zeros((3, 1, 30), dtype=bool)
     state[0, 0, 0] = True
     state[2, 0, 29] = True
-    network = compile_program(program)
+    return compile_program(program), state
+
+
+def test_a_grounding_budget_cuts_the_horizon_instead_of_memory():
+    from schemalang.solver.unroll import unroll
+
+    network, state = spreading_world()
     assert unroll(network, state, 40).horizon == 40
     cut = unroll(network, state, 40, max_groundings=50)
     assert 0 < cut.horizon < 40 and cut.requested == 40
@@ -201,14 +206,9 @@ def test_a_grounding_budget_cuts_the_horizon_instead_of_memory():
 
 
 def test_a_cut_horizon_is_answered_for_what_was_unrolled():
-    program = parse(
-        DECLS + "schema spread: a@(-1,0) & right -> a\nschema goal: a & wall -> reward r\n"
-    )
-    state = np.zeros((3, 1, 30), dtype=bool)
-    state[0, 0, 0] = True
-    state[2, 0, 29] = True
-    network = compile_program(program)
+    network, state = spreading_world()
+    assert Planner(network, horizon=40).earliest(state).step == 30
     with Planner(network, horizon=40, max_groundings=50).problem(state) as problem:
         result = problem.decide()
-    assert result.stats.requested_horizon == 40 and result.stats.horizon < 40
+    assert result.stats.requested_horizon == 40 and result.stats.horizon < 30
     assert result.status is Status.UNREACHABLE
