@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
+from schemalang.solver.rollout import rollout
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
 from schemalang.solver.unroll import MAX_GROUNDINGS, Unrolled, prev_vars, unroll
 
@@ -468,9 +469,4 @@ class Planner:
 
     def imagine(self, state: np.ndarray, actions) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The network's rollout of ``actions`` from ``state``: states and rewards per step."""
-        states, rewards = [state], []
-        for action in actions:
-            nxt, rew = self.network.predict(states[-1], action)
-            states.append(nxt)
-            rewards.append(rew)
-        return states, rewards
+        return rollout(self.network, state, actions)

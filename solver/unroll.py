@@ -120,9 +120,10 @@ class _Flags:
         return out
 
 
-class _MayFirings:
-    """The groundings whose body holds in the "may be true" state, kept as sorted keys
-    ``schema * cells + cell`` with their literals' flat entries, and updated from the entries
+class Firings:
+    """The groundings whose body holds in a state (in the forward pass: the "may be true"
+    state), action literals aside, kept as sorted keys ``schema * cells + cell`` with their
+    literals' flat entries, and updated from the entries
     whose value changed: a grounding none of whose literals changed fires as it did (most of a
     frame never changes). Literal entries index an extended state whose slot ``TRUE`` is always
     true (padding, or beyond the screen reading true) and ``FALSE`` always false."""
@@ -140,6 +141,17 @@ class _MayFirings:
         self.occ_dcol = network.lit_dcol[k, j][order]
         self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
+        # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
+        # so that most candidates are rejected on the first column
+        counts = np.append(np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr), 0)
+        rarity = np.where(
+            network.lit_attr < n_attr, counts[network.lit_attr], np.iinfo(np.int64).max
+        )
+        by_rarity = np.argsort(rarity, axis=1, kind="stable")
+        self.test_attr = np.take_along_axis(network.lit_attr, by_rarity, axis=1)
+        self.test_drow = np.take_along_axis(network.lit_drow, by_rarity, axis=1)
+        self.test_dcol = np.take_along_axis(network.lit_dcol, by_rarity, axis=1)
+        self.beyond = np.where(np.append(network.outside, True), self.TRUE, self.FALSE)
         fired = network.fire_schemas(state, np.arange(len(network.schemas)))
         keys = fired.schema * self.cells + fired.row * width + fired.col
         order = np.argsort(keys)
@@ -160,24 +172,59 @@ class _MayFirings:
         index_type = np.int32 if self.FALSE < 2**31 else np.int64
         return np.where(real, flat, self.TRUE).astype(index_type)
 
-    def update(self, changed: np.ndarray, flat_may: np.ndarray) -> None:
-        """Re-evaluate every grounding with a literal on a ``changed`` entry."""
+    def update(self, changed: np.ndarray, flat: np.ndarray) -> None:
+        """Follow the ``changed`` entries (``flat`` holds their new values): a grounding with a
+        literal on an entry that turned false stops firing; one with a literal on an entry that
+        turned true may start (it cannot have fired before)."""
         if not changed.size:
             return
+        turned_on = flat[changed]
+        off = self._touched(changed[~turned_on])
+        on = self._touched(changed[turned_on])
+        if off.size:
+            on = on[~np.isin(on, off, assume_unique=True)]
+            keep = ~np.isin(self.keys, off, assume_unique=True)
+            self.keys, self.lits = self.keys[keep], self.lits[keep]
+        on = on[self._hold(on, flat)]
+        if on.size:
+            keys = np.concatenate((self.keys, on))
+            order = np.argsort(keys)
+            self.keys = keys[order]
+            self.lits = np.concatenate((self.lits, self.literals(on)))[order]
+
+    def _touched(self, entries: np.ndarray) -> np.ndarray:
+        """Sorted keys of every on-screen grounding with a literal on one of ``entries``."""
         cells, width = self.cells, self.width
-        attr, cell = np.divmod(changed, cells)
+        attr, cell = np.divmod(entries, cells)
         owner, occ = _expand(self.occ_ptr, attr)
         rows = cell[owner] // width - self.occ_drow[occ]
         cols = cell[owner] % width - self.occ_dcol[occ]
         ok = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
-        touched = unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
-        keep = ~np.isin(self.keys, touched, assume_unique=True)
-        lits = self.literals(touched)
-        holds = flat_may[lits].all(axis=1)
-        keys = np.concatenate((self.keys[keep], touched[holds]))
-        order = np.argsort(keys)
-        self.keys = keys[order]
-        self.lits = np.concatenate((self.lits[keep], lits[holds]))[order]
+        return unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
+
+    def _hold(self, keys: np.ndarray, flat: np.ndarray) -> np.ndarray:
+        """Whether each grounding's body holds in ``flat``, tested a literal column at a time
+        on the survivors only."""
+        cells, width, n_attr = self.cells, self.width, self.n_attr
+        schema, target = np.divmod(keys, cells)
+        row0, col0 = target // width, target % width
+        alive = np.arange(keys.size)
+        for j in range(self.test_attr.shape[1]):
+            if not alive.size:
+                break
+            s = schema[alive]
+            attrs = self.test_attr[s, j]
+            rows = row0[alive] + self.test_drow[s, j]
+            cols = col0[alive] + self.test_dcol[s, j]
+            on_screen = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
+            real = attrs < n_attr
+            entry = np.where(
+                on_screen & real, attrs * cells + rows * width + cols, self.beyond[attrs]
+            )
+            alive = alive[flat[entry] | ~real]
+        held = np.zeros(keys.size, dtype=bool)
+        held[alive] = True
+        return held
 
 
 def _expand(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -223,10 +270,10 @@ def unroll(
     n_rewards = len(network.rewards)
     kind, head = network.head_kind, network.head_index
 
-    # flat states with two extra slots: always true, always false (see _MayFirings)
+    # flat states with two extra slots: always true, always false (see Firings)
     flat_must = np.concatenate((state.reshape(-1), [True, False]))
     flat_may = flat_must.copy()
-    firings = _MayFirings(network, state)
+    firings = Firings(network, state)
     layer = Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))
     layers, steps = [layer], []
     top = 0

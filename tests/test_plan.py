@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Status
+from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SatSolver
 
 from schemalang import compile_program, parse
@@ -84,6 +85,20 @@ def check_model_matches_rollout(problem, network, state, actions):
 
 
 SETTINGS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@SETTINGS
+@given(problems(), st.data())
+def test_the_incremental_rollout_is_predict_step_by_step(case, data):
+    program, state, horizon = case
+    network = compile_program(program)
+    actions = data.draw(st.lists(st.sampled_from(ACTIONS), min_size=horizon, max_size=3 * horizon))
+    states, rewards = incremental_rollout(network, state, actions)
+    s = state
+    for t, action in enumerate(actions, start=1):
+        s, r = network.predict(s, action)
+        assert np.array_equal(states[t], s), f"state at step {t}"
+        assert np.array_equal(rewards[t - 1], r), f"rewards at step {t}"
 
 
 @SETTINGS

@@ -14,6 +14,7 @@ def emit_json(obj: object) -> None:
 
 
 def add_env_arguments(parser: argparse.ArgumentParser) -> None:
+    from schemalang.envs.policies import POLICIES
     from schemalang.envs.registration import BY_SHORT
 
     parser.add_argument("env", metavar="ENV", help=f"variation: {', '.join(BY_SHORT)} (or an id)")
@@ -24,7 +25,7 @@ def add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="track",
-        choices=["random", "track", "mixed"],
+        choices=list(POLICIES),
         help="action policy (default track)",
     )
 
