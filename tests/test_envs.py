@@ -8,7 +8,7 @@ from gymnasium.utils.env_checker import check_env
 from schemalang.envs import VARIANTS, make
 from schemalang.envs import constants as C
 from schemalang.envs.entities import entity_state_from_scratch
-from schemalang.envs.policies import track_policy
+from schemalang.envs.policies import get_policy, track_policy
 
 IDS = [v.env_id for v in VARIANTS]
 
@@ -274,3 +274,48 @@ def test_a_ball_that_leaves_the_screen_through_the_paddle_is_not_drawn():
         assert info["entities"].shape[1:] == (engine.height, engine.width)
         if terminated:
             break
+
+
+def _floor_entries(policy_name: str, frames: int) -> tuple[list, set]:
+    """(velocity of every ball that reached the floor rows, paddle parts that hit a ball)."""
+    env = make("mini", deterministic=True)
+    env.reset(seed=5)
+    policy, rng = get_policy(policy_name), np.random.default_rng(6)
+    entries, parts = [], set()
+    for _ in range(frames):
+        engine = env.unwrapped.engine
+        before = {b.serial: (b.y, b.vidx) for b in engine.balls}
+        _, _, terminated, truncated, _ = env.step(policy(engine, rng))
+        engine = env.unwrapped.engine
+        table = C.VELOCITIES[engine.radius]
+        for ball in engine.balls:
+            y, vidx = before.get(ball.serial, (None, None))
+            if y is not None and y >= 3 > ball.y:
+                entries.append(table[ball.vidx])
+            if y is not None and table[vidx][1] < 0 < table[ball.vidx][1] and ball.y < 12:
+                parts.add(min(max(ball.x - engine.paddle_x, 0), engine.paddle_w - 1))
+        if terminated or truncated:
+            env.reset(seed=len(entries))
+    return entries, parts
+
+
+def test_the_explore_policy_drops_slow_balls_and_uses_the_whole_paddle():
+    entries, parts = _floor_entries("explore", 6000)
+    tracked, _ = _floor_entries("mixed", 6000)
+    slow = [v for v in entries if max(abs(v[0]), abs(v[1])) == 1]
+    assert len(entries) > 2 * len(tracked)
+    assert {(0, -1), (1, -1), (-1, -1)} <= set(slow)
+    assert len(parts) >= 15  # most of the 23 columns of the paddle sent a ball back up
+
+
+def test_a_stateful_policy_starts_afresh_and_is_seeded():
+    def actions():
+        env = make("mini", deterministic=True)
+        env.reset(seed=1)
+        policy, rng, out = get_policy("explore"), np.random.default_rng(2), []
+        for _ in range(300):
+            out.append(policy(env.unwrapped.engine, rng))
+            env.step(out[-1])
+        return out
+
+    assert actions() == actions()
