@@ -380,7 +380,7 @@ class Problem:
                 span = t if answer else t - 1
                 break
             kept.append(p)  # taken by every plan that keeps the earlier choices
-        if not answer:  # the last call gave no model: take one that keeps the choices made
+        if not self.sat.has_model:  # take a model that keeps the choices made
             self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
         return self._finish(
             PlanResult(

@@ -48,6 +48,7 @@ class SatSolver:
         self.solve_time = 0.0
         self.n_clauses = 0
         self._model: set[int] | None = None
+        self._satisfied = False  # whether the last call found a model
 
     def __enter__(self) -> SatSolver:
         return self
@@ -80,21 +81,29 @@ class SatSolver:
         self.calls += 1
         self._model = None
         start = time.perf_counter()
+        answer = None
         try:
             if budget is None:
-                return self._solver.solve(assumptions=assumptions)
-            if budget <= 0:
-                return None
-            timer = threading.Timer(budget, self._solver.interrupt)
-            timer.start()
-            try:
-                answer = self._solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
-            finally:
-                timer.cancel()
-                self._solver.clear_interrupt()
+                answer = self._solver.solve(assumptions=assumptions)
+            elif budget > 0:
+                timer = threading.Timer(budget, self._solver.interrupt)
+                timer.start()
+                try:
+                    answer = self._solver.solve_limited(
+                        assumptions=assumptions, expect_interrupt=True
+                    )
+                finally:
+                    timer.cancel()
+                    self._solver.clear_interrupt()
             return answer
         finally:
+            self._satisfied = answer is True
             self.solve_time += time.perf_counter() - start
+
+    @property
+    def has_model(self) -> bool:
+        """Whether the last call found a model (so :meth:`true_set` can read one)."""
+        return self._satisfied
 
     def true_set(self) -> set[int]:
         """The variables true in the last model."""

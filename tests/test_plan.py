@@ -173,6 +173,22 @@ def test_exported_dimacs_gives_the_same_answer_in_another_solver(case):
         assert other.solve() == (result.status is Status.REACHABLE)
 
 
+def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_cleanly():
+    # a at t=1 needs left, b at t=1 needs right: "a & b" at t=1 is possible for the forward
+    # pass and for no plan; it is the last penalty in reach, so the scan ends on an UNSAT call
+    program = parse(
+        "attribute a, b, wall\naction noop, left, right\nreward pain = -1\n"
+        "schema s1: wall & left -> a\nschema s2: wall & right -> b\n"
+        "schema s3: a & b -> reward pain\n"
+    )
+    network = compile_program(program)
+    state = np.zeros((3, 1, 1), dtype=bool)
+    state[2] = True
+    result = Planner(network, horizon=2).decide(state)
+    assert result.status is Status.UNREACHABLE
+    assert len(result.actions) == 2 and result.penalties == () and result.unavoidable == ()
+
+
 def test_a_tiny_budget_times_out_promptly():
     # a chain that needs the right action at every step, over a wide grid
     program = parse(
