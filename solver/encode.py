@@ -60,6 +60,12 @@ class VarMap:
         self.to_solver = np.zeros(n_ids + 1, dtype=np.int64)
         self.top = 0
 
+    def grow(self, n_ids: int) -> None:
+        """Make room for network ids up to ``n_ids`` (the unrolling went further)."""
+        if n_ids >= self.to_solver.size:
+            extra = np.zeros(max(n_ids + 1, 2 * self.to_solver.size) - self.to_solver.size)
+            self.to_solver = np.concatenate((self.to_solver, extra.astype(np.int64)))
+
     def fresh(self) -> int:
         """A new solver variable for an encoding auxiliary."""
         self.top += 1
@@ -84,11 +90,22 @@ class Encoder:
         self.sink = sink
         self.vars = VarMap(unrolled.top)
         self.n_clauses = 0
-        steps = unrolled.steps
-        self._g_done = [np.zeros(s.g_var.size, dtype=bool) for s in steps]
-        self._x_done = [np.zeros(layer.unknown.size, dtype=bool) for layer in unrolled.layers]
-        self._r_done = [np.zeros(len(s.reward_var), dtype=bool) for s in steps]
-        self._actions_done = np.zeros(len(steps), dtype=bool)
+        self._g_done: list[np.ndarray] = []  # per step built: which gates were emitted
+        self._x_done: list[np.ndarray] = []  # per layer
+        self._r_done: list[np.ndarray] = []
+        self._actions_done: list[bool] = []
+        self.sync()
+
+    def sync(self) -> None:
+        """Take in the steps the unrolling has built since the last call."""
+        u = self.u
+        self.vars.grow(u.top)
+        for step in u.steps[len(self._g_done) :]:
+            self._g_done.append(np.zeros(step.g_var.size, dtype=bool))
+            self._r_done.append(np.zeros(len(step.reward_var), dtype=bool))
+            self._actions_done.append(False)
+        for layer in u.layers[len(self._x_done) :]:
+            self._x_done.append(np.zeros(layer.unknown.size, dtype=bool))
 
     def _emit(self, clauses: list[Clause]) -> None:
         if clauses:
@@ -107,7 +124,8 @@ class Encoder:
     # ------------------------------------------------------------------ public
     def actions_upto(self, horizon: int) -> None:
         """Exactly one action per step for steps 0..horizon-1."""
-        for t in np.flatnonzero(~self._actions_done[:horizon]):
+        self.sync()
+        for t in [t for t in range(horizon) if not self._actions_done[t]]:
             acts = self.vars.map(self.u.steps[t].actions).tolist()
             if len(acts) > 1:
                 clauses = [acts] + [[-a, -b] for i, a in enumerate(acts) for b in acts[i + 1 :]]
@@ -122,6 +140,7 @@ class Encoder:
 
     def rewards(self, reward: int, steps: range) -> None:
         """Define reward ``reward`` at each step in ``steps`` (1-based: after step t-1's action)."""
+        self.sync()
         need_x = [np.zeros(layer.unknown.size, dtype=bool) for layer in self.u.layers]
         need_g = [np.zeros(s.g_var.size, dtype=bool) for s in self.u.steps]
         latest = 0

@@ -25,7 +25,7 @@ from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
 from schemalang.solver.rollout import rollout
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
-from schemalang.solver.unroll import MAX_GROUNDINGS, Unrolled, prev_vars, unroll
+from schemalang.solver.unroll import MAX_GROUNDINGS, Unrolled, prev_vars
 
 from schemalang.network import Network
 
@@ -41,7 +41,8 @@ class Stats:
     """What a query cost; clause counts before folding, after folding, and as emitted."""
 
     horizon: int = 0  # the horizon answered for ...
-    requested_horizon: int = 0  # ... and the one asked (more if memory cut the unrolling)
+    requested_horizon: int = 0  # ... and the one asked (more if memory or time cut it)
+    unrolled_steps: int = 0  # steps the forward pass built (queries stop as soon as they can)
     variables: int = 0
     clauses_naive: int = 0
     clauses_folded: int = 0
@@ -93,8 +94,12 @@ class PlanResult:
 
 
 class _Deadline:
+    BUILDING_SHARE = 0.5  # of a budget, the part the unrolling may use: the rest is the solver's
+
     def __init__(self, seconds: float | None):
-        self.end = None if seconds is None else time.perf_counter() + seconds
+        now = time.perf_counter()
+        self.end = None if seconds is None else now + seconds
+        self.building_end = None if seconds is None else now + self.BUILDING_SHARE * seconds
 
     def left(self) -> float | None:
         return None if self.end is None else max(0.0, self.end - time.perf_counter())
@@ -119,16 +124,10 @@ class Problem:
             raise ValueError("the horizon must be at least 1")
         start = time.perf_counter()
         self.network = network
-        self.unrolled: Unrolled = unroll(network, state, horizon, max_groundings)
-        self.horizon = self.unrolled.horizon  # shorter than asked if the grounding budget cut it
+        self.unrolled = Unrolled(network, state, horizon, max_groundings)
         self.state = state
-        self.stats = Stats(
-            horizon=self.horizon,
-            requested_horizon=horizon,
-            solver=solver,
-            clauses_naive=self.unrolled.naive_clauses,
-        )
-        self.stats.unroll_time = time.perf_counter() - start
+        self.stats = Stats(requested_horizon=horizon, solver=solver)
+        self._setup_time = time.perf_counter() - start
         self.sat = SatSolver(solver)
         self._record: list[list[int]] | None = None
         self.encoder = Encoder(self.unrolled, self._sink)
@@ -137,7 +136,18 @@ class Problem:
         self.negative = np.flatnonzero(values < 0)
         self._goal: dict[int, int] = {}  # step -> cumulative "a positive reward by then"
         self._penalty: dict[int, int] = {}  # step -> "a penalty at this step" (0 = impossible)
-        self.stats.clauses_folded = self._folded_clauses()
+
+    @property
+    def horizon(self) -> int:
+        """The horizon answered for: the one asked, unless memory or time cut the unrolling."""
+        return self.unrolled.horizon
+
+    def _reach(self, t: int, deadline: _Deadline | None = None) -> int:
+        """Unroll up to step ``t`` if need be; the last step that can be queried (<= t)."""
+        end = deadline.building_end if deadline is not None else None
+        built = self.unrolled.extend(t, end)
+        self.encoder.sync()
+        return min(t, built)
 
     def __enter__(self) -> Problem:
         return self
@@ -174,6 +184,7 @@ class Problem:
 
     def _reward_literals(self, rewards: np.ndarray, t: int) -> tuple[bool, list[int]]:
         """(certain, unknown variables) of "one of ``rewards`` happens at step t"."""
+        self._reach(t)
         codes = self.unrolled.steps[t - 1].reward_var[rewards]
         return bool((codes == -2).any()), self._solver_ids(codes[codes > 0])
 
@@ -260,6 +271,10 @@ class Problem:
 
     def _finish(self, result: PlanResult) -> PlanResult:
         stats = replace(self.stats)
+        u = self.unrolled
+        stats.horizon, stats.unrolled_steps = self.horizon, len(u.steps)
+        stats.clauses_naive, stats.clauses_folded = u.naive_clauses, self._folded_clauses()
+        stats.unroll_time = self._setup_time + u.seconds
         stats.variables = self.encoder.vars.top
         stats.clauses_emitted = self.sat.n_clauses
         stats.solve_time = self.sat.solve_time
@@ -269,9 +284,14 @@ class Problem:
 
     def earliest_possible(self) -> int | None:
         """The forward pass's earliest step with a possible positive reward (a lower bound)."""
-        for t, step in enumerate(self.unrolled.steps, start=1):
-            if (step.reward_var[self.positive] != -1).any():
+        return self._earliest_possible(None)
+
+    def _earliest_possible(self, deadline: _Deadline | None) -> int | None:
+        t = 1
+        while self._reach(t, deadline) == t:
+            if (self.unrolled.steps[t - 1].reward_var[self.positive] != -1).any():
                 return t
+            t += 1
         return None
 
     # ------------------------------------------------------------------ queries
@@ -280,10 +300,10 @@ class Problem:
         return self._earliest(_Deadline(timeout))
 
     def _earliest(self, deadline: _Deadline) -> PlanResult:
-        bound = self.earliest_possible()
-        if bound is None:
-            return self._finish(PlanResult(Status.UNREACHABLE))
-        for h in range(bound, self.horizon + 1):
+        bound = self._earliest_possible(deadline)
+        for h in range(bound or self.horizon + 1, self.horizon + 1):
+            if self._reach(h, deadline) < h:
+                break  # the unrolling was cut short
             answer = self.sat.solve([self.goal(h)], deadline.left())
             if answer is None:
                 return self._finish(PlanResult(Status.TIMEOUT, earliest_possible=bound))
@@ -292,6 +312,8 @@ class Problem:
                 return self._finish(
                     PlanResult(Status.REACHABLE, step=h, actions=actions, earliest_possible=bound)
                 )
+        if self.unrolled.out_of_time:  # not proven for the horizon asked
+            return self._finish(PlanResult(Status.TIMEOUT, earliest_possible=bound))
         return self._finish(PlanResult(Status.UNREACHABLE, earliest_possible=bound))
 
     def fewest_penalties(
@@ -310,10 +332,15 @@ class Problem:
     def _fewest(
         self, step: int | None, deadline: _Deadline, within: int | None = None
     ) -> PlanResult:
-        span = within or step or self.horizon
-        base = [self.goal(step)] if step is not None else []
-        lits = [self.penalty(t) for t in range(1, span + 1)]
+        wanted = within or step or self.horizon
+        span = self._reach(max(wanted, step or 0), deadline)
+        lits = [self.penalty(t) for t in range(1, min(span, wanted) + 1)]
         unavoidable = tuple(t for t, p in enumerate(lits, start=1) if p == -1)
+        if step is not None and span < step:  # the unrolling was cut before the reward step
+            cut = Status.TIMEOUT if self.unrolled.out_of_time else Status.UNREACHABLE
+            return self._finish(PlanResult(cut, unavoidable=unavoidable))
+        span = min(span, wanted)
+        base = [self.goal(step)] if step is not None else []
         free = [p for p in lits if p > 0]
         status = Status.REACHABLE if step is not None else Status.UNREACHABLE
         answer = self.sat.solve(base, deadline.left())
@@ -321,8 +348,8 @@ class Problem:
             return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
         if not answer:  # the required reward is not reachable by `step`
             return self._finish(PlanResult(Status.UNREACHABLE, unavoidable=unavoidable))
-        best = (self._actions(self.horizon), self._penalties_in_model(span))
-        complete = True
+        best = (self._actions(span), self._penalties_in_model(span))
+        complete = span == wanted or not self.unrolled.out_of_time
         if free:
             totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.encoder.vars.top)
             self.encoder.vars.top = totalizer.top_id
@@ -335,7 +362,7 @@ class Problem:
                     break
                 if not answer:
                     break
-                best = (self._actions(self.horizon), self._penalties_in_model(span))
+                best = (self._actions(span), self._penalties_in_model(span))
             totalizer.delete()
         return self._finish(
             PlanResult(
@@ -362,6 +389,9 @@ class Problem:
         if not answer:  # None: out of time; False cannot happen (some action sequence exists)
             return self._finish(PlanResult(Status.TIMEOUT))
         for t in range(1, self.horizon + 1):
+            if self._reach(t, deadline) < t:
+                span, complete = t - 1, not self.unrolled.out_of_time
+                break
             p = self.penalty(t)
             if p == -1:
                 unavoidable.append(t)
@@ -385,7 +415,7 @@ class Problem:
         return self._finish(
             PlanResult(
                 Status.UNREACHABLE,
-                actions=self._actions(self.horizon),
+                actions=self._actions(len(self.unrolled.steps)),
                 penalties=self._penalties_in_model(span),
                 unavoidable=tuple(unavoidable),
                 considered=span,
@@ -423,7 +453,7 @@ class Problem:
 
         Satisfiable exactly when :meth:`earliest` finds a reward at or before that step.
         """
-        h = self.horizon if horizon is None else horizon
+        h = self._reach(self.horizon if horizon is None else horizon)
         if self._record is None:
             raise RuntimeError("call record_clauses() before the first query to export DIMACS")
         if self.earliest_possible() is None or self.earliest_possible() > h:

@@ -14,6 +14,7 @@ groundings, then the next layer's unknown entries, their "stay" variables and th
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,28 +53,6 @@ class Step:
     # per reward: -1 constant false, -2 constant true, else its variable; and its groundings
     reward_var: np.ndarray
     reward_groundings: list[np.ndarray] = field(default_factory=list)
-
-
-@dataclass
-class Unrolled:
-    """Everything the encoder needs for a horizon, plus the forward pass's verdicts."""
-
-    network: Network
-    shape: tuple[int, int, int]
-    layers: list[Layer]
-    steps: list[Step]
-    top: int  # the highest variable id in use
-    naive_clauses: int  # clauses of the full grounding with nothing folded
-    requested: int  # the horizon asked for (``horizon`` is less if the budget cut it)
-
-    @property
-    def horizon(self) -> int:
-        return len(self.steps)
-
-    def reward_status(self, reward: int) -> np.ndarray:
-        """Per step 1..T: 0 impossible, 1 certain, 2 depends on the actions."""
-        codes = np.array([s.reward_var[reward] for s in self.steps], dtype=np.int64)
-        return np.where(codes == -1, 0, np.where(codes == -2, 1, 2))
 
 
 def take(values: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -252,38 +231,89 @@ def _naive_clauses_per_step(network: Network, cells: int) -> int:
 MAX_GROUNDINGS = 4_000_000  # unknown groundings kept in all (~150 bytes each)
 
 
-def unroll(
-    network: Network, state: np.ndarray, horizon: int, max_groundings: int = MAX_GROUNDINGS
-) -> Unrolled:
-    """Ground ``network`` for ``horizon`` steps from ``state``, folding what the pass decides.
+class Unrolled:
+    """The network unrolled from a state, one step at a time as queries reach further.
 
-    When the unknown groundings would pass ``max_groundings``, the unrolling stops at the last
-    step that fits: the result's ``horizon`` is then shorter than asked (memory is bounded; an
-    imprecise model can make the unknown region explode over long horizons)."""
-    network._check_state(state)
-    n_attr, height, width = state.shape
-    cells = height * width
-    n_schemas = len(network.schemas)
-    n_act = len(network.actions)
-    # with a single action (or none) the action literals are decided too
-    is_definite = np.ones(n_schemas, bool) if n_act <= 1 else network.action < 0
-    n_rewards = len(network.rewards)
-    kind, head = network.head_kind, network.head_index
+    ``steps[t]`` is the transition from ``layers[t]`` to ``layers[t+1]``; :meth:`extend` adds
+    steps up to the requested horizon. When the unknown groundings would pass
+    ``max_groundings``, or the deadline given to :meth:`extend` has passed, the unrolling stops
+    for good at the last step built (``cut``): memory and time are bounded, and queries are
+    answered for the horizon that was unrolled (an imprecise model can make the unknown region
+    explode over long horizons).
+    """
 
-    # flat states with two extra slots: always true, always false (see Firings)
-    flat_must = np.concatenate((state.reshape(-1), [True, False]))
-    flat_may = flat_must.copy()
-    firings = Firings(network, state)
-    layer = Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))
-    layers, steps = [layer], []
-    top = 0
-    var_of = np.full(n_attr * cells + 2, -1, dtype=np.int64)  # flat entry -> index in its layer
-    next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same for the next layer
-    flags = _Flags(n_attr * cells)
-    kept = 0
-    for _t in range(horizon):
-        if kept + firings.keys.size > max_groundings:
-            break  # a step's unknown groundings are a subset of its firings
+    def __init__(
+        self,
+        network: Network,
+        state: np.ndarray,
+        horizon: int,
+        max_groundings: int = MAX_GROUNDINGS,
+    ):
+        network._check_state(state)
+        self.network = network
+        self.shape = state.shape
+        self.requested = horizon  # the horizon asked for
+        self.max_groundings = max_groundings
+        self.cut = False
+        self.out_of_time = False  # the cut came from the deadline, not from memory
+        self.seconds = 0.0  # time spent unrolling
+        n_attr, height, width = state.shape
+        self.cells = cells = height * width
+        n_act = len(network.actions)
+        # with a single action (or none) the action literals are decided too
+        self._definite = np.ones(len(network.schemas), bool) if n_act <= 1 else network.action < 0
+        # flat states with two extra slots: always true, always false (see Firings)
+        self._must = np.concatenate((state.reshape(-1), [True, False]))
+        self._may = self._must.copy()
+        self._firings = Firings(network, state)
+        self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))]
+        self.steps: list[Step] = []
+        self.top = 0  # the highest variable id in use
+        self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int64)  # entry -> index in layer
+        self._next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same, next layer
+        self._flags = _Flags(n_attr * cells)
+        self._kept = 0
+        self._naive_per_step = _naive_clauses_per_step(network, cells)
+
+    @property
+    def horizon(self) -> int:
+        """The horizon this unrolling answers for: the requested one unless it was cut."""
+        return len(self.steps) if self.cut else self.requested
+
+    @property
+    def naive_clauses(self) -> int:
+        """Clauses of the full grounding of the steps built, with nothing folded."""
+        return self._naive_per_step * len(self.steps)
+
+    def extend(self, t: int, deadline: float | None = None) -> int:
+        """Unroll up to step ``t`` (at most the requested horizon); the steps now built.
+
+        ``deadline`` is a ``time.perf_counter()`` value past which no further step is built."""
+        start = time.perf_counter()
+        try:
+            while len(self.steps) < min(t, self.requested) and not self.cut:
+                if deadline is not None and time.perf_counter() >= deadline and self.steps:
+                    self.cut = self.out_of_time = True
+                elif self._kept + self._firings.keys.size > self.max_groundings:
+                    self.cut = True  # a step's unknown groundings are a subset of its firings
+                else:
+                    self._advance()
+        finally:
+            self.seconds += time.perf_counter() - start
+        return len(self.steps)
+
+    def reward_status(self, reward: int) -> np.ndarray:
+        """Per step built: 0 impossible, 1 certain, 2 depends on the actions."""
+        codes = np.array([s.reward_var[reward] for s in self.steps], dtype=np.int64)
+        return np.where(codes == -1, 0, np.where(codes == -2, 1, 2))
+
+    def _advance(self) -> None:
+        network, cells, flags = self.network, self.cells, self._flags
+        flat_must, flat_may, var_of, next_of = self._must, self._may, self._var_of, self._next_of
+        firings, layer = self._firings, self.layers[-1]
+        kind, head = network.head_kind, network.head_index
+        n_act, n_rewards = len(network.actions), len(network.rewards)
+        top = self.top
         actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
         top += n_act
         var_of[layer.unknown] = np.arange(layer.unknown.size)
@@ -292,7 +322,7 @@ def unroll(
         # choice is involved); the may-state holds them all, so one firing serves both
         lit_flat = firings.lits
         lit_must = flat_must[lit_flat]
-        certain = lit_must.all(axis=1) & is_definite[schema_of]
+        certain = lit_must.all(axis=1) & self._definite[schema_of]
         g_schema, g_cell = schema_of[~certain], cell_of[~certain]
         c_schema, c_cell = schema_of[certain], cell_of[certain]
 
@@ -320,7 +350,7 @@ def unroll(
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
         g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]]).astype(np.int32)
-        kept += g_schema.size
+        self._kept += g_schema.size
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size
 
@@ -360,7 +390,7 @@ def unroll(
             elif mine.size:
                 top += 1
                 reward_var[r] = top
-        steps.append(
+        self.steps.append(
             Step(
                 actions=actions,
                 g_schema=g_schema,
@@ -379,11 +409,19 @@ def unroll(
                 reward_groundings=reward_groundings,
             )
         )
+        self.top = top
         var_of[layer.unknown] = -1
         flat_must[candidates] = now_must
         flat_may[candidates] = now_may
         firings.update(candidates[now_may != was_may], flat_may)
-        layer = Layer(next_unknown, x_var)
-        layers.append(layer)
-    naive = _naive_clauses_per_step(network, cells) * len(steps)
-    return Unrolled(network, state.shape, layers, steps, top, naive, horizon)
+        self.layers.append(Layer(next_unknown, x_var))
+
+
+def unroll(
+    network: Network, state: np.ndarray, horizon: int, max_groundings: int = MAX_GROUNDINGS
+) -> Unrolled:
+    """Ground ``network`` for ``horizon`` steps from ``state`` at once, folding what the pass
+    decides (see :class:`Unrolled`; the planner extends it only as far as its queries need)."""
+    unrolled = Unrolled(network, state, horizon, max_groundings)
+    unrolled.extend(horizon)
+    return unrolled

@@ -243,3 +243,30 @@ def test_a_cut_horizon_is_answered_for_what_was_unrolled():
         result = problem.decide()
     assert result.stats.requested_horizon == 40 and result.stats.horizon < 30
     assert result.status is Status.UNREACHABLE
+
+
+def test_queries_unroll_only_as_far_as_they_need():
+    network, state = spreading_world()
+    with Planner(network, horizon=200).problem(state) as problem:
+        result = problem.decide()
+    assert result.step == 30 and result.stats.unrolled_steps == 30
+    assert result.stats.horizon == 200  # no reward before step 30 is proven, none needed after
+
+
+def test_the_unrolling_leaves_the_solver_its_share_of_the_budget():
+    network, state = spreading_world()
+    with Planner(network, horizon=400).problem(state) as problem:
+        extend = problem.unrolled.extend
+
+        def slow_extend(t, deadline=None):  # 10 ms a step: the reward at 30 is out of time
+            while len(problem.unrolled.steps) < t and not problem.unrolled.cut:
+                time.sleep(0.01)
+                extend(len(problem.unrolled.steps) + 1, deadline)
+            return len(problem.unrolled.steps)
+
+        problem.unrolled.extend = slow_extend
+        start = time.perf_counter()
+        result = problem.earliest(timeout=0.2)
+    assert time.perf_counter() - start < 0.4
+    assert 0 < result.stats.unrolled_steps < 30
+    assert result.status is Status.TIMEOUT  # nothing proven for the horizon asked

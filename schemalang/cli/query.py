@@ -66,7 +66,8 @@ def _summary(result, goal: str, horizon: int) -> str:
 
     if result.stats.horizon < horizon:
         horizon = result.stats.horizon
-        note = f"\n(the grounding budget cut the horizon from {result.stats.requested_horizon})"
+        why = "time" if not result.complete else "grounding"
+        note = f"\n(the {why} budget cut the horizon from {result.stats.requested_horizon})"
     else:
         note = ""
     return _answer(result, goal, horizon) + note
