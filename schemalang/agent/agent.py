@@ -33,6 +33,8 @@ class AgentStats:
 class PlanningAgent:
     """Chooses actions (indices into the network's actions) for observed entity states."""
 
+    WAIT_AFTER_TIMEOUT = 4  # frames before asking again when a decision gave no plan
+
     def __init__(
         self,
         network: Network,
@@ -59,18 +61,21 @@ class PlanningAgent:
         self._imagined: list[np.ndarray] = []
         self._goal_step: int | None = None  # actions until the planned reward
         self._penalties = 0  # penalties the plan takes (as imagined)
+        self._replan_in: int | None = None  # frames until a scheduled look ahead
 
     # ------------------------------------------------------------------ acting
     def act(self, state: np.ndarray) -> int:
         if self.epsilon and self.rng.random() < self.epsilon:
             self._plan = []  # exploring breaks the plan
             return int(self.rng.integers(len(self.network.actions)))
-        if not self._plan_still_holds(state):
+        if self._replan_in == 0 or not self._plan_still_holds(state):
             self._replan(state)
         if not self._plan:
             return 0
         action = self._plan.pop(0)
         self._imagined.pop(0)
+        if self._replan_in is not None:
+            self._replan_in -= 1
         if self._goal_step is not None:
             self._goal_step -= 1
             if self._goal_step < 1:  # reached: what follows was only planned to avoid penalties
@@ -95,19 +100,32 @@ class PlanningAgent:
     def _replan(self, state: np.ndarray) -> None:
         start = time.perf_counter()
         result = self.planner.decide(state, timeout=self.decision_budget)
+        if result.status is Status.TIMEOUT:
+            # out of time with nothing to show: look half as far, which is much cheaper (the
+            # unknown region grows with every step), rather than stand still and ask again
+            self.stats.timeouts += 1
+            budget = self.decision_budget
+            result = self.planner.decide(
+                state,
+                horizon=max(1, self.planner.horizon // 2),
+                timeout=None if budget is None else budget / 2,
+            )
         elapsed = time.perf_counter() - start
         self.stats.decisions += 1
         self.stats.plan_time += elapsed
         self.stats.decision_times.append(elapsed)
-        if result.status is Status.TIMEOUT:
-            self.stats.timeouts += 1
         names = self.network.actions
         plan = [names.index(a) for a in result.actions]
         if result.reachable and result.step is not None:
             self._goal_step = result.step
         else:
             self._goal_step = None
-            plan = plan[: max(1, len(plan) // 2)]  # no reward in sight: look again sooner
+        # No reward in sight: look again halfway, for one may have come into the horizon. The
+        # whole plan is kept meanwhile, so that a departure is checked against the penalties
+        # it avoids beyond that point too.
+        self._replan_in = None if self._goal_step is not None else max(1, len(plan) // 2)
+        if not plan:  # no answer in time: the first action (noop) for a few frames
+            plan, self._replan_in = [0] * self.WAIT_AFTER_TIMEOUT, None
         states, rewards = self.planner.imagine(state, plan)
         self._penalties = sum(bool(r[self.negative].any()) for r in rewards)
         self._plan = plan

@@ -50,7 +50,7 @@ class Protocol:
     max_frames: int | None = None  # None: the paper's 2500 (1000 on HalfNegative)
     horizon: int = 40
     decision_budget: float = 1.0
-    policy: str = "mixed"
+    policy: str = "explore"
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
     baselines: bool = True

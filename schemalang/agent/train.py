@@ -43,7 +43,7 @@ class TrainJob:
     agent_share: float = 0.3  # of the frames, played by the agent
     epsilon: float = 0.1
     horizon: int = 40
-    bootstrap: str = "mixed"
+    bootstrap: str = "explore"
     deterministic: bool = True
 
     def round_frames(self) -> list[int]:
