@@ -6,8 +6,9 @@
 Each scene is a state of the deterministic variation after a random number of track-policy
 frames. A decision is the paper's procedure (`Problem.decide`): ground + forward pass, encode the
 cone of the queried rewards, solve. Clause counts: the full grounding with nothing folded, what is
-left after the forward pass, what was actually emitted (the cone of influence); "T answered" is
-less than T where the grounding budget cut the unrolling. Targets (issue:
+left after the forward pass, what was actually emitted (the cone of influence), over the steps the
+queries made the forward pass build ("steps unrolled": a reward found at step k needs k of them);
+"T answered" is less than T where the grounding budget cut the unrolling. Targets (issue:
 planning): decision p50 <= 50 ms and p99 <= 1 s at the agent's horizon on Standard, <= 2 GB.
 """
 
@@ -45,6 +46,7 @@ def measure(network, states, horizon: int, solver: str) -> dict:
     stats = [r.stats for r, _ in rows]
     return {
         "answered": np.mean([s.horizon for s in stats]),
+        "unrolled": np.mean([s.unrolled_steps for s in stats]),
         "naive": np.mean([s.clauses_naive for s in stats]),
         "folded": np.mean([s.clauses_folded for s in stats]),
         "emitted": np.mean([s.clauses_emitted for s in stats]),
@@ -69,11 +71,11 @@ def main() -> None:
     program = schemalang.load(args.model)
     print(f"model {args.model}: {len(program.schemas)} schemas; solver {args.solver}")
     header = (
-        "| variant | T | T answered | clauses naive | after folding | emitted | build s | solve s "
-        "| decision p50 ms | p99 ms |"
+        "| variant | T | T answered | steps unrolled | clauses naive | after folding | emitted "
+        "| build s | solve s | decision p50 ms | p99 ms |"
     )
     print(header)
-    print("|" + "---|" * 10)
+    print("|" + "---|" * 11)
     horizons = [int(h) for h in args.horizons.split(",")]
     for variant in args.variants.split(","):
         network = schemalang.compile_program(program, vocabulary_of(variant))
@@ -81,7 +83,8 @@ def main() -> None:
         for horizon in horizons:
             m = measure(network, states, horizon, args.solver)
             print(
-                f"| {variant} | {horizon} | {m['answered']:.0f} | {m['naive']:.3g} "
+                f"| {variant} | {horizon} | {m['answered']:.0f} | {m['unrolled']:.0f} "
+                f"| {m['naive']:.3g} "
                 f"| {m['folded']:.3g} "
                 f"| {m['emitted']:.0f} | {m['build']:.3f} | {m['solve']:.3f} "
                 f"| {m['p50'] * 1000:.0f} | {m['p99'] * 1000:.0f} |",

@@ -24,8 +24,19 @@ Clause = list[int]
 
 
 def _strip(matrix: np.ndarray) -> list[Clause]:
-    """Rows of a zero-padded clause matrix as clauses (zeros dropped)."""
-    return [[v for v in row if v] for row in matrix.tolist()]
+    """Rows of a zero-padded clause matrix as clauses (zeros dropped), grouped by length."""
+    nonzero = matrix != 0
+    lengths = nonzero.sum(axis=1)
+    if lengths.size and (lengths == matrix.shape[1]).all():
+        return matrix.tolist()
+    clauses: list[Clause] = []
+    for n in np.unique(lengths):
+        rows = lengths == n
+        if n:  # row-major boolean indexing keeps each row's literals in order
+            clauses += matrix[rows][nonzero[rows]].reshape(-1, int(n)).tolist()
+        else:
+            clauses += [[] for _ in range(int(rows.sum()))]
+    return clauses
 
 
 def _members(ptr: np.ndarray, idx: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
