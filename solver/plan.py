@@ -101,6 +101,11 @@ class _Deadline:
         self.end = None if seconds is None else now + seconds
         self.building_end = None if seconds is None else now + self.BUILDING_SHARE * seconds
 
+    def share(self, fraction: float) -> _Deadline:
+        """A deadline for a first part of what is left."""
+        left = self.left()
+        return _Deadline(None if left is None else fraction * left)
+
     def left(self) -> float | None:
         return None if self.end is None else max(0.0, self.end - time.perf_counter())
 
@@ -111,6 +116,8 @@ class _Deadline:
 
 class Problem:
     """One observed state unrolled for a horizon, with its own incremental solver."""
+
+    REWARD_SEARCH_SHARE = 0.6  # of a decision's budget, what the search for a reward may use
 
     def __init__(
         self,
@@ -425,9 +432,20 @@ class Problem:
 
     def decide(self, timeout: float | None = None) -> PlanResult:
         """The paper's planning step: soonest positive reward, then fewest penalties keeping it;
-        with no positive reward in reach, avoid the earliest penalties."""
+        with no positive reward in reach, avoid the earliest penalties.
+
+        With a budget, the reward search has the first 60% of it; if it finds none in that
+        time, the answer is a timeout that still carries a penalty-avoiding plan when one was
+        found with the rest."""
         deadline = _Deadline(timeout)
-        first = self._earliest(deadline)
+        first = self._earliest(deadline.share(self.REWARD_SEARCH_SHARE))
+        if first.status is Status.TIMEOUT and self.negative.size:
+            # no reward found in the time the search had: the best answer left is a plan that
+            # avoids penalties, made with the rest of the time (still marked a timeout)
+            avoided = self._avoid_earliest(deadline)
+            avoided.status, avoided.complete = Status.TIMEOUT, False
+            avoided.earliest_possible = first.earliest_possible
+            return avoided
         if first.status is Status.TIMEOUT:
             return first
         if first.reachable:

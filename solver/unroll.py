@@ -236,10 +236,10 @@ class Unrolled:
 
     ``steps[t]`` is the transition from ``layers[t]`` to ``layers[t+1]``; :meth:`extend` adds
     steps up to the requested horizon. When the unknown groundings would pass
-    ``max_groundings``, or the deadline given to :meth:`extend` has passed, the unrolling stops
-    for good at the last step built (``cut``): memory and time are bounded, and queries are
-    answered for the horizon that was unrolled (an imprecise model can make the unknown region
-    explode over long horizons).
+    ``max_groundings``, the unrolling stops for good at the last step built (``cut``): memory is
+    bounded, and queries are answered for the horizon that was unrolled (an imprecise model can
+    make the unknown region explode over long horizons). A deadline given to :meth:`extend`
+    only stops that call (``out_of_time`` records that one did).
     """
 
     def __init__(
@@ -255,7 +255,7 @@ class Unrolled:
         self.requested = horizon  # the horizon asked for
         self.max_groundings = max_groundings
         self.cut = False
-        self.out_of_time = False  # the cut came from the deadline, not from memory
+        self.out_of_time = False  # whether a deadline ever stopped an extension
         self.seconds = 0.0  # time spent unrolling
         n_attr, height, width = state.shape
         self.cells = cells = height * width
@@ -293,8 +293,9 @@ class Unrolled:
         try:
             while len(self.steps) < min(t, self.requested) and not self.cut:
                 if deadline is not None and time.perf_counter() >= deadline and self.steps:
-                    self.cut = self.out_of_time = True
-                elif self._kept + self._firings.keys.size > self.max_groundings:
+                    self.out_of_time = True
+                    break
+                if self._kept + self._firings.keys.size > self.max_groundings:
                     self.cut = True  # a step's unknown groundings are a subset of its firings
                 else:
                     self._advance()

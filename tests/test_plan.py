@@ -259,10 +259,13 @@ def test_the_unrolling_leaves_the_solver_its_share_of_the_budget():
         extend = problem.unrolled.extend
 
         def slow_extend(t, deadline=None):  # 10 ms a step: the reward at 30 is out of time
-            while len(problem.unrolled.steps) < t and not problem.unrolled.cut:
+            built = len(problem.unrolled.steps)
+            while built < t:
                 time.sleep(0.01)
-                extend(len(problem.unrolled.steps) + 1, deadline)
-            return len(problem.unrolled.steps)
+                if extend(built + 1, deadline) == built:
+                    break  # the deadline stopped it
+                built += 1
+            return built
 
         problem.unrolled.extend = slow_extend
         start = time.perf_counter()

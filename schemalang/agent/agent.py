@@ -101,9 +101,10 @@ class PlanningAgent:
         start = time.perf_counter()
         result = self.planner.decide(state, timeout=self.decision_budget)
         if result.status is Status.TIMEOUT:
+            self.stats.timeouts += 1
+        if result.status is Status.TIMEOUT and not result.actions:
             # out of time with nothing to show: look half as far, which is much cheaper (the
             # unknown region grows with every step), rather than stand still and ask again
-            self.stats.timeouts += 1
             budget = self.decision_budget
             result = self.planner.decide(
                 state,
