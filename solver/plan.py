@@ -413,6 +413,8 @@ class Problem:
             answer = self.sat.solve([*kept, -p], deadline.left())
             if answer is None:
                 complete = False
+            if answer:
+                self._with_slack([*kept, -p], t, deadline)
             if answer is not False:
                 span = t if answer else t - 1
                 break
@@ -429,6 +431,24 @@ class Problem:
                 complete=complete,
             )
         )
+
+    SLACK = (8, 4)  # idle steps tried before an avoided penalty, most first
+
+    def _with_slack(self, assumptions: list[int], t: int, deadline: _Deadline) -> None:
+        """Prefer a plan that is done early: the penalty at ``t`` still avoided with the
+        first action (no-op) in the last steps before it. Executed on a world that slips now
+        and then (the paddle moves 1 px instead of 2 on 10% of moves), a plan that gets there
+        just in time fails; one with slack absorbs the slips. The model found last is kept."""
+        if "noop" not in self.network.actions:
+            return
+        noop = self.network.actions.index("noop")
+        for m in self.SLACK:
+            if m >= t:
+                continue
+            idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(t - m, t)])
+            if self.sat.solve([*assumptions, *idle], deadline.left()):
+                return
+        self.sat.solve(assumptions, deadline.left())  # back to a plan without slack
 
     def decide(self, timeout: float | None = None) -> PlanResult:
         """The paper's planning step: soonest positive reward, then fewest penalties keeping it;

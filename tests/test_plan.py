@@ -273,3 +273,22 @@ def test_the_unrolling_leaves_the_solver_its_share_of_the_budget():
     assert time.perf_counter() - start < 0.4
     assert 0 < result.stats.unrolled_steps < 30
     assert result.status is Status.TIMEOUT  # nothing proven for the horizon asked
+
+
+def test_a_penalty_is_avoided_early_then_the_plan_idles():
+    # b ticks right one cell a step and reaches the wall cell at t=5; there, "a & b" is a
+    # penalty at t=6 unless a `right` (any of steps 0..4) has cleared a. A plan with slack
+    # clears it early and does nothing in the four steps before the penalty would have come.
+    program = parse(
+        DECLS + "schema tick: b@(-1,0) -> b\nschema untick: b -> not b\n"
+        "schema clear: a & right -> not a\nschema hit: a & b -> reward pain\n"
+    )
+    state = np.zeros((3, 1, 6), dtype=bool)
+    state[1, 0, 0] = True  # b
+    state[0, 0, 5] = state[2, 0, 5] = True  # a and the wall at the far end
+    network = compile_program(program)
+    result = Planner(network, horizon=8).decide(state)
+    assert result.penalties == ()
+    assert "right" in result.actions[:2] and set(result.actions[2:6]) == {"noop"}
+    _, _, neg = rollout(network, state, result.actions)
+    assert neg == []
