@@ -25,7 +25,7 @@ from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
 from schemalang.solver.rollout import rollout
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
-from schemalang.solver.unroll import MAX_GROUNDINGS, Unrolled, prev_vars
+from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled, prev_vars
 
 from schemalang.network import Network
 
@@ -126,12 +126,13 @@ class Problem:
         horizon: int,
         solver: str,
         max_groundings: int = MAX_GROUNDINGS,
+        firings: Firings | None = None,
     ):
         if horizon < 1:
             raise ValueError("the horizon must be at least 1")
         start = time.perf_counter()
         self.network = network
-        self.unrolled = Unrolled(network, state, horizon, max_groundings)
+        self.unrolled = Unrolled(network, state, horizon, max_groundings, firings)
         self.state = state
         self.stats = Stats(requested_horizon=horizon, solver=solver)
         self._setup_time = time.perf_counter() - start
@@ -520,21 +521,32 @@ class Planner:
         self.solver = solver
         self.max_groundings = max_groundings
 
-    def problem(self, state: np.ndarray, horizon: int | None = None) -> Problem:
-        """The state unrolled for ``horizon`` steps; use it as a context manager."""
+    def problem(
+        self, state: np.ndarray, horizon: int | None = None, firings: Firings | None = None
+    ) -> Problem:
+        """The state unrolled for ``horizon`` steps; use it as a context manager. ``firings``
+        of ``state`` (see :class:`FiringsTracker`) save evaluating every grounding."""
         h = horizon or self.horizon
-        return Problem(self.network, state, h, self.solver, self.max_groundings)
+        return Problem(self.network, state, h, self.solver, self.max_groundings, firings)
 
     def earliest(self, state, horizon: int | None = None, timeout: float | None = None):
         """The soonest reachable positive reward from ``state``."""
         with self.problem(state, horizon) as problem:
             return problem.earliest(timeout)
 
-    def decide(self, state, horizon: int | None = None, timeout: float | None = None):
+    def decide(
+        self,
+        state,
+        horizon: int | None = None,
+        timeout: float | None = None,
+        firings: Firings | None = None,
+    ):
         """The paper's planning step from ``state`` (see :meth:`Problem.decide`)."""
-        with self.problem(state, horizon) as problem:
+        with self.problem(state, horizon, firings) as problem:
             return problem.decide(timeout)
 
-    def imagine(self, state: np.ndarray, actions) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    def imagine(
+        self, state: np.ndarray, actions, firings: Firings | None = None
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
         """The network's rollout of ``actions`` from ``state``: states and rewards per step."""
-        return rollout(self.network, state, actions)
+        return rollout(self.network, state, actions, firings)

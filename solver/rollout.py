@@ -12,17 +12,46 @@ from schemalang.solver.unroll import Firings, unique
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
 
 
+class FiringsTracker:
+    """The firings of the last state asked about, carried to the next one by the entries that
+    differ (consecutive frames differ in a few hundred of a million entries): what a planning
+    agent hands to every rollout and unrolling instead of evaluating every grounding afresh."""
+
+    def __init__(self, network: Network):
+        self.network = network
+        self._flat: np.ndarray | None = None
+        self._firings: Firings | None = None
+
+    def at(self, state: np.ndarray) -> Firings:
+        """A copy of the firings of ``state``, the caller's to update."""
+        flat = _extended(state)
+        if self._firings is None or self._flat is None or self._flat.shape != flat.shape:
+            self._firings = Firings(self.network, state)
+        else:
+            self._firings.update(np.flatnonzero(flat != self._flat), flat)
+        self._flat = flat
+        return self._firings.copy()
+
+
+def _extended(state: np.ndarray) -> np.ndarray:
+    """The extended flat state of Firings: two constant slots after the entries."""
+    return np.concatenate((state.reshape(-1), [True, False]))
+
+
 def rollout(
-    network: Network, state: np.ndarray, actions: Sequence[int | str]
+    network: Network,
+    state: np.ndarray,
+    actions: Sequence[int | str],
+    firings: Firings | None = None,
 ) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
-    values as calling ``network.predict`` step by step."""
+    values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
+    updates) save evaluating every grounding of the first state."""
     network._check_state(state)
     shape = state.shape
     n_cells = shape[1] * shape[2]
-    # the extended flat state of Firings: two constant slots after the entries
-    flat = np.concatenate((state.reshape(-1), [True, False]))
-    firings = Firings(network, state)
+    flat = _extended(state)
+    firings = firings if firings is not None else Firings(network, state)
     kind, head = network.head_kind, network.head_index
     states, rewards = [state], []
     for action in actions:

@@ -14,6 +14,7 @@ groundings, then the next layer's unknown entries, their "stay" variables and th
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field
 
@@ -137,6 +138,10 @@ class Firings:
         self.keys = keys[order]
         self.lits = self.literals(self.keys)
 
+    def copy(self) -> Firings:
+        """An independent copy (updates replace the arrays, never write into them)."""
+        return copy.copy(self)
+
     def literals(self, keys: np.ndarray) -> np.ndarray:
         """(n, width) extended flat entries of the literals of the groundings ``keys``."""
         net, n_attr, cells, width = self.network, self.n_attr, self.cells, self.width
@@ -248,6 +253,7 @@ class Unrolled:
         state: np.ndarray,
         horizon: int,
         max_groundings: int = MAX_GROUNDINGS,
+        firings: Firings | None = None,
     ):
         network._check_state(state)
         self.network = network
@@ -265,7 +271,8 @@ class Unrolled:
         # flat states with two extra slots: always true, always false (see Firings)
         self._must = np.concatenate((state.reshape(-1), [True, False]))
         self._may = self._must.copy()
-        self._firings = Firings(network, state)
+        # ``firings`` of ``state`` given by the caller save the full evaluation (it is updated)
+        self._firings = firings if firings is not None else Firings(network, state)
         self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))]
         self.steps: list[Step] = []
         self.top = 0  # the highest variable id in use

@@ -10,8 +10,10 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Status
+from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SatSolver
+from schemalang.solver.unroll import Firings
 
 from schemalang import compile_program, parse
 from schemalang.errors import UsageError
@@ -99,6 +101,24 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
         s, r = network.predict(s, action)
         assert np.array_equal(states[t], s), f"state at step {t}"
         assert np.array_equal(rewards[t - 1], r), f"rewards at step {t}"
+
+
+@SETTINGS
+@given(problems(), st.data())
+def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, data):
+    program, state, _ = case
+    network = compile_program(program)
+    bits = st.lists(st.booleans(), min_size=state.size, max_size=state.size)
+    tracker = FiringsTracker(network)
+    for _ in range(3):
+        tracker.at(state)
+        state = np.array(data.draw(bits)).reshape(state.shape)
+        carried, fresh = tracker.at(state), Firings(network, state)
+        assert np.array_equal(carried.keys, fresh.keys)
+        assert np.array_equal(carried.lits, fresh.lits)
+        # a rollout or a plan that starts from the carried firings sees the same world
+        states, _ = incremental_rollout(network, state, ["left", "noop"], carried)
+        assert np.array_equal(states[1], network.predict(state, "left")[0])
 
 
 @SETTINGS

@@ -18,6 +18,7 @@ import numpy as np
 
 from schemalang.network import Network
 from schemalang.solver.plan import Planner, Status
+from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.sat import DEFAULT_SOLVER
 
 
@@ -53,6 +54,7 @@ class PlanningAgent:
         self.positive = network.reward_values > 0
         self.negative = network.reward_values < 0
         self.stats = AgentStats()
+        self._tracker = FiringsTracker(network)  # every rollout and unrolling starts from it
         self.reset()
 
     def reset(self) -> None:
@@ -88,7 +90,7 @@ class PlanningAgent:
         if np.array_equal(state, self._imagined[0]):
             return True
         # departed: does the rest of the plan still do as well from here?
-        states, rewards = self.planner.imagine(state, self._plan)
+        states, rewards = self.planner.imagine(state, self._plan, self._tracker.at(state))
         if self._goal_step is not None and not rewards[self._goal_step - 1][self.positive].any():
             return False
         if sum(bool(r[self.negative].any()) for r in rewards) > self._penalties:
@@ -99,7 +101,9 @@ class PlanningAgent:
 
     def _replan(self, state: np.ndarray) -> None:
         start = time.perf_counter()
-        result = self.planner.decide(state, timeout=self.decision_budget)
+        result = self.planner.decide(
+            state, timeout=self.decision_budget, firings=self._tracker.at(state)
+        )
         if result.status is Status.TIMEOUT:
             self.stats.timeouts += 1
         if result.status is Status.TIMEOUT and not result.actions:
@@ -110,6 +114,7 @@ class PlanningAgent:
                 state,
                 horizon=max(1, self.planner.horizon // 2),
                 timeout=None if budget is None else budget / 2,
+                firings=self._tracker.at(state),
             )
         elapsed = time.perf_counter() - start
         self.stats.decisions += 1
@@ -127,7 +132,7 @@ class PlanningAgent:
         self._replan_in = None if self._goal_step is not None else max(1, len(plan) // 2)
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan, self._replan_in = [0] * self.WAIT_AFTER_TIMEOUT, None
-        states, rewards = self.planner.imagine(state, plan)
+        states, rewards = self.planner.imagine(state, plan, self._tracker.at(state))
         self._penalties = sum(bool(r[self.negative].any()) for r in rewards)
         self._plan = plan
         self._imagined = states[:-1]
