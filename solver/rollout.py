@@ -7,7 +7,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from schemalang.solver.unroll import Firings, unique
+from schemalang.solver.unroll import Firings, extended_flat, unique
 
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
 
@@ -24,18 +24,13 @@ class FiringsTracker:
 
     def at(self, state: np.ndarray) -> Firings:
         """A copy of the firings of ``state``, the caller's to update."""
-        flat = _extended(state)
+        flat = extended_flat(state)
         if self._firings is None or self._flat is None or self._flat.shape != flat.shape:
             self._firings = Firings(self.network, state)
         else:
             self._firings.update(np.flatnonzero(flat != self._flat), flat)
         self._flat = flat
         return self._firings.copy()
-
-
-def _extended(state: np.ndarray) -> np.ndarray:
-    """The extended flat state of Firings: two constant slots after the entries."""
-    return np.concatenate((state.reshape(-1), [True, False]))
 
 
 def rollout(
@@ -50,7 +45,7 @@ def rollout(
     network._check_state(state)
     shape = state.shape
     n_cells = shape[1] * shape[2]
-    flat = _extended(state)
+    flat = extended_flat(state)
     firings = firings if firings is not None else Firings(network, state)
     kind, head = network.head_kind, network.head_index
     states, rewards = [state], []

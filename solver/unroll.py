@@ -87,6 +87,11 @@ def unique(values: np.ndarray) -> np.ndarray:
     return ordered[keep]
 
 
+def extended_flat(state: np.ndarray) -> np.ndarray:
+    """The state as one flat array with the two constant slots of :class:`Firings` after it."""
+    return np.concatenate((state.reshape(-1), [True, False]))
+
+
 class _Flags:
     """Membership tests on flat entries through one reusable boolean scratch array."""
 
@@ -268,8 +273,7 @@ class Unrolled:
         n_act = len(network.actions)
         # with a single action (or none) the action literals are decided too
         self._definite = np.ones(len(network.schemas), bool) if n_act <= 1 else network.action < 0
-        # flat states with two extra slots: always true, always false (see Firings)
-        self._must = np.concatenate((state.reshape(-1), [True, False]))
+        self._must = extended_flat(state)
         self._may = self._must.copy()
         # ``firings`` of ``state`` given by the caller save the full evaluation (it is updated)
         self._firings = firings if firings is not None else Firings(network, state)
