@@ -35,6 +35,7 @@ class PlanningAgent:
     """Chooses actions (indices into the network's actions) for observed entity states."""
 
     WAIT_AFTER_TIMEOUT = 4  # frames before asking again when a decision gave no plan
+    LOOK_AGAIN = 0.5  # with no reward in sight, the share of the plan played before looking again
 
     def __init__(
         self,
@@ -129,7 +130,8 @@ class PlanningAgent:
         # No reward in sight: look again halfway, for one may have come into the horizon. The
         # whole plan is kept meanwhile, so that a departure is checked against the penalties
         # it avoids beyond that point too.
-        self._replan_in = None if self._goal_step is not None else max(1, len(plan) // 2)
+        look_again = max(1, int(len(plan) * self.LOOK_AGAIN))
+        self._replan_in = None if self._goal_step is not None else look_again
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan, self._replan_in = [0] * self.WAIT_AFTER_TIMEOUT, None
         states, rewards = self.planner.imagine(state, plan, self._tracker.at(state))
