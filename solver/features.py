@@ -14,9 +14,14 @@ class WindowFeatures:
     """Features of rows stored as windows of cell types (see :mod:`schemalang.solver.rows`)."""
 
     def __init__(
-        self, windows: np.ndarray, actions: np.ndarray, type_attrs: np.ndarray, n_actions: int
+        self,
+        windows: np.ndarray,
+        actions: np.ndarray,
+        type_attrs: np.ndarray,
+        n_actions: int,
     ):
-        self.windows = windows
+        # column-major: the learner reads a few window cells of many rows at a time
+        self.windows = np.asfortranarray(windows)
         self.actions = actions
         self.type_attrs = type_attrs
         self.n_rows, self.window_size = windows.shape
@@ -47,7 +52,7 @@ class WindowFeatures:
         action = self.is_action(features)
         if (~action).any():
             k, a = self.split(features[~action])
-            out[:, ~action] = self.type_attrs[self.windows[rows][:, k], a]
+            out[:, ~action] = self.type_attrs[self.windows[np.ix_(rows, k)], a]
         if action.any():
             out[:, action] = self.actions[rows][:, None] == (
                 features[action] - self.n_cell_features

@@ -20,10 +20,18 @@ its rows is. A plain target gives every positive row its own bag.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from ortools.math_opt import model_pb2
+from ortools.math_opt import (
+    callback_pb2,
+    model_parameters_pb2,
+    model_pb2,
+    parameters_pb2,
+    result_pb2,
+)
+from ortools.math_opt.core.python import solver as core_solver
 from ortools.math_opt.python import mathopt
 from ortools.sat.python import cp_model
 
@@ -81,6 +89,7 @@ def learn_conjunctions(
     feature_cost: np.ndarray | None = None,
     seed_priority: np.ndarray | None = None,
     min_support: float = 0.0,
+    required: Callable[[int], np.ndarray] | None = None,
 ) -> tuple[list[Conjunction], GreedyStats]:
     """Greedy cover of the bags by zero-false-positive conjunctions, at most ``budget`` of them.
 
@@ -89,6 +98,7 @@ def learn_conjunctions(
     ``seed_priority`` (per row, lower first) orders the seeds tried inside a bag.
     ``min_support`` is the paper's complexity trade-off made concrete: a schema that explains
     less positive weight than this is not worth its literals, and its bag stays unexplained.
+    ``required(seed)`` lists features every conjunction grown from that seed row must contain.
     """
     stats = GreedyStats()
     negative = np.zeros(features.n_rows, dtype=bool)
@@ -124,7 +134,15 @@ def learn_conjunctions(
         for seed in seeds:
             stats.seeds += 1
             body = _fit(
-                features, int(seed), rows, weights, negative_rows, stats, cp_sat_time, feature_cost
+                features,
+                int(seed),
+                rows,
+                weights,
+                negative_rows,
+                stats,
+                cp_sat_time,
+                feature_cost,
+                required,
             )
             if body is not None:
                 break
@@ -144,7 +162,7 @@ def learn_conjunctions(
     return learned, stats
 
 
-def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, feature_cost):
+def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, feature_cost, required):
     active = features.active(seed)
     cost = np.ones(len(active)) if feature_cost is None else feature_cost[active]
     present = features.values(rows, active)  # positives x seed features
@@ -159,14 +177,14 @@ def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, featu
     with_anchor = present[:, anchor_at]
     missing_p = ~present[with_anchor]
     weights_p = weights[with_anchor]
-    fixed = np.zeros(len(active), dtype=bool)
+    fixed = np.isin(active, required(seed)) if required else np.zeros(len(active), dtype=bool)
     fixed[anchor_at] = True
     # 1. find the cluster of positives one relaxed schema can solve
     w = _lp(weights_p @ missing_p, missing_n, fixed, stats)
     solved = missing_p @ w < EPS
     # 2. simplify: as few features as possible, on features every solved positive has
     keep = ~missing_p[solved].any(axis=0) if solved.any() else np.ones(len(active), dtype=bool)
-    keep[anchor_at] = True
+    keep[fixed] = True
     sub = np.flatnonzero(keep)
     w_sub = _lp(cost[sub], missing_n[:, sub], fixed[sub], stats)
     support = sub[w_sub > EPS]
@@ -213,7 +231,9 @@ def _lp(
 
 
 def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:
-    """Solve one covering LP with GLOP through MathOpt, the model filled from numpy arrays."""
+    """Solve one covering LP with GLOP through MathOpt's proto interface, the model filled from
+    numpy arrays. (MathOpt's ``Model`` would turn the proto into a model and back, and parse a
+    basis we never use: 60% of the time of these small LPs, measured.)"""
     n = len(cost)
     proto = model_pb2.ModelProto()
     proto.variables.ids.extend(range(n))
@@ -231,13 +251,23 @@ def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     proto.linear_constraint_matrix.row_ids.extend(r.tolist())
     proto.linear_constraint_matrix.column_ids.extend(c.tolist())
     proto.linear_constraint_matrix.coefficients.extend([1.0] * len(r))
-    model = mathopt.Model.from_model_proto(proto)
-    result = mathopt.solve(model, mathopt.SolverType.GLOP)
-    if result.termination.reason != mathopt.TerminationReason.OPTIMAL:
-        raise RuntimeError(f"GLOP stopped: {result.termination.reason}")
-    values = result.variable_values()
-    by_id = {v.id: x for v, x in values.items()}
-    return np.clip(np.array([by_id[j] for j in range(n)]), 0.0, 1.0)
+    result = core_solver.solve(
+        proto,
+        mathopt.SolverType.GLOP.value,
+        parameters_pb2.SolverInitializerProto(),
+        parameters_pb2.SolveParametersProto(),
+        model_parameters_pb2.ModelSolveParametersProto(),
+        None,
+        callback_pb2.CallbackRegistrationProto(),
+        None,
+        None,
+    )
+    if result.termination.reason != result_pb2.TERMINATION_REASON_OPTIMAL:
+        raise RuntimeError(f"GLOP stopped: {result.termination}")
+    primal = result.solutions[0].primal_solution.variable_values
+    values = np.zeros(n)
+    values[np.array(primal.ids, dtype=np.int64)] = primal.values
+    return np.clip(values, 0.0, 1.0)
 
 
 def _binarize(missing_n, w, fixed, cost, time_limit: float, stats: GreedyStats) -> np.ndarray:

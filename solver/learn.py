@@ -75,8 +75,12 @@ class Learner:
         self.actions = list(actions)
         self.config = config
         self.features = WindowFeatures(
-            dataset.windows, dataset.actions, dataset.type_attrs, len(self.actions)
+            dataset.windows,
+            dataset.actions,
+            dataset.type_attrs,
+            len(self.actions),
         )
+        dataset.windows = self.features.windows  # one copy, in the features' layout
         self.drow, self.dcol = window_offsets(dataset.window)
         # Prefer causes near the target: a feature costs 1 plus a little per cell of distance,
         # so a schema never trades a nearby literal for an equally separating faraway one.
@@ -94,6 +98,48 @@ class Learner:
         rarity = per_type[dataset.windows[:, dataset.centre]] if dataset.n_rows else np.zeros(0)
         self.seed_priority = np.lexsort((rarity, ~changed))
         self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
+        self._wide_guard(centre_totals)
+
+    def _wide_guard(self, centre_totals: np.ndarray) -> None:
+        """What keeps a schema that reads the wide window to the cells that have one.
+
+        A row centred on an object part shows the wide window, any other row shows only the
+        narrow one (see :class:`~schemalang.solver.rows.RowStore`); a schema grown from a wide
+        row could otherwise fire, beyond the training rows, on a cell that never showed it its
+        wide window. So it must hold a centre attribute that only object parts have (a brick
+        part, or a colour only bricks have) — the most common one, to split the rows least —
+        unless it only deactivates such an attribute, which is a no-op anywhere else.
+        """
+        ds = self.dataset
+        wide = (
+            np.zeros(len(self.vocabulary), dtype=bool)
+            if ds.wide_attributes is None
+            else np.asarray(ds.wide_attributes, dtype=bool)
+        )
+        type_is_wide = (ds.type_attrs & wide).any(axis=1)
+        seen = np.zeros(len(ds.type_attrs), dtype=bool)
+        seen[ds.windows[:, ds.centre] if ds.n_rows else []] = True
+        # wide attributes, and those no centre outside an object part ever had (green, not red)
+        self.only_on_parts = wide | ~ds.type_attrs[seen & ~type_is_wide].any(axis=0)
+        self._type_is_wide = type_is_wide
+        self._centre_totals = centre_totals
+
+    def _required(self, deactivates: int | None) -> Callable[[int], np.ndarray] | None:
+        if not self._type_is_wide.any() or (
+            deactivates is not None and self.only_on_parts[deactivates]
+        ):
+            return None
+        ds, n_attributes = self.dataset, len(self.vocabulary)
+
+        def required(seed: int) -> np.ndarray:
+            centre = ds.windows[seed, ds.centre]
+            if not self._type_is_wide[centre]:
+                return np.zeros(0, dtype=np.int64)  # its wide cells are unseen: nothing to guard
+            candidates = np.flatnonzero(ds.type_attrs[centre] & self.only_on_parts)
+            best = candidates[np.argmax(self._centre_totals[candidates])]
+            return np.array([ds.centre * n_attributes + best], dtype=np.int64)
+
+        return required
 
     # ---------------------------------------------------------------- attribute targets
     def changing_attributes(self) -> list[int]:
@@ -114,7 +160,7 @@ class Learner:
         on_rows = np.flatnonzero(current & clear)
         off_pos = on_rows[~label[on_rows]]
         off_neg = on_rows[label[on_rows]]
-        off = self._learn(f"{key} off", off_pos, weight[off_pos], off_neg, [])
+        off = self._learn(f"{key} off", off_pos, weight[off_pos], off_neg, [], deactivates=a)
         off.contradictory_rows = contradictory
         off.schemas = [
             self._schema(f"{name_part(key)}_off_{i + 1}", f"not {key}", c)
@@ -155,7 +201,9 @@ class Learner:
         ds = self.dataset
         return np.bincount(ds.outcome_row, ds.outcome_count, minlength=ds.n_rows).astype(np.float64)
 
-    def _learn(self, target, positives, weights, negatives, bags) -> TargetReport:
+    def _learn(
+        self, target, positives, weights, negatives, bags, deactivates: int | None = None
+    ) -> TargetReport:
         if positives is not None:
             bags = [np.array([p]) for p in positives]
         report = TargetReport(target, positives=len(bags), negatives=len(negatives))
@@ -170,6 +218,7 @@ class Learner:
                 self.feature_cost,
                 self.seed_priority,
                 self.config.min_support,
+                self._required(deactivates),
             )
         else:
             raw, stats = [], GreedyStats()

@@ -24,13 +24,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
+UNSEEN_TYPE = 1  # no attribute: the wide window's cells, for a target that gets the narrow one
 TYPE_SPACE = 1 << 16  # cell types are uint16
 MERGE_EVERY = 500  # transitions between merges of the outcome counts
 
 
 @dataclass
 class CellTypes:
-    """The distinct attribute combinations seen so far; type 0 is 'beyond the screen'."""
+    """The distinct attribute combinations seen so far; type 0 is 'beyond the screen', type 1
+    has no attribute at all (a cell the window does not show)."""
 
     n_attributes: int
     outside: np.ndarray  # attributes true beyond the screen
@@ -40,6 +42,8 @@ class CellTypes:
     def __post_init__(self) -> None:
         if not self.table:
             self.table.append(np.asarray(self.outside, dtype=bool).copy())
+            self.table.append(np.zeros(self.n_attributes, dtype=bool))
+            self.keys[np.packbits(self.table[UNSEEN_TYPE]).tobytes()] = UNSEEN_TYPE
 
     def ids(self, cells: np.ndarray) -> np.ndarray:
         """Type ids of cells given as a bool array (n_cells, n_attributes)."""
@@ -68,31 +72,63 @@ class CellTypes:
 
 @dataclass(frozen=True)
 class Window:
-    """The cells a schema may look at: a square of ``radius`` around the target, plus arms along
-    the row (``arm_x``) and the column (``arm_y``) reaching further.
+    """The cells a schema may look at: a rectangle reaching ``radius`` columns and ``radius_y``
+    rows (``radius`` when None) from the target, plus arms along the row (``arm_x``) and the
+    column (``arm_y``) reaching further; and, for targets that are part of a larger object, a
+    wider rectangle (``wide_x`` columns, ``wide_y`` rows).
 
     The arms let a local rule see a far wall on its own row (a 23-px paddle is blocked by a wall
-    up to 24 px from its rightmost part) without the cost of a 49 x 49 square.
+    up to 24 px from its rightmost part) without the cost of a 49 x 49 square. The wide rectangle
+    lets every part of an 8 x 4 brick see a ball touching any side of it (9 columns, 5 rows):
+    a brick vanishes whole, and a part that cannot see the ball can only learn its removal from
+    the layout around it, which does not transfer. Only object parts get it (see
+    :class:`RowStore`): everything else keeps the narrow window and its cheap rows.
     """
 
     radius: int = 4
     arm_x: int = 0
     arm_y: int = 0
+    radius_y: int | None = None
+    wide_x: int = 0
+    wide_y: int = 0
+
+    @property
+    def rows_reach(self) -> int:
+        return self.radius if self.radius_y is None else self.radius_y
 
     def offsets(self) -> tuple[np.ndarray, np.ndarray]:
-        """Row and column offsets of the window cells, in a fixed order; (0, 0) is included."""
-        r = self.radius
-        drow, dcol = np.mgrid[-r : r + 1, -r : r + 1]
-        cells = list(zip(drow.ravel().tolist(), dcol.ravel().tolist(), strict=True))
-        cells += [(0, d) for d in range(-self.arm_x, self.arm_x + 1) if abs(d) > r]
-        cells += [(d, 0) for d in range(-self.arm_y, self.arm_y + 1) if abs(d) > r]
+        """Row and column offsets of the window cells, in a fixed order: the narrow window's
+        (``narrow_size`` of them, (0, 0) among them) first, then the wide rectangle's others."""
+        rx, ry = self.radius, self.rows_reach
+        cells = _rectangle(rx, ry)
+        cells += [(0, d) for d in range(-self.arm_x, self.arm_x + 1) if abs(d) > rx]
+        cells += [(d, 0) for d in range(-self.arm_y, self.arm_y + 1) if abs(d) > ry]
+        narrow = set(cells)
+        cells += [c for c in _rectangle(self.wide_x, self.wide_y) if c not in narrow]
         rows, cols = zip(*cells, strict=True)
         return np.array(rows), np.array(cols)
 
     @property
+    def narrow_size(self) -> int:
+        rx, ry = self.radius, self.rows_reach
+        arms = max(0, self.arm_x - rx) + max(0, self.arm_y - ry)
+        return (2 * rx + 1) * (2 * ry + 1) + 2 * arms
+
+    @property
     def reach(self) -> int:
         """The largest |offset| in the window (the program's declared radius)."""
-        return max(self.radius, self.arm_x, self.arm_y)
+        return max(self.radius, self.rows_reach, self.arm_x, self.arm_y, self.wide_x, self.wide_y)
+
+    def describe(self) -> str:
+        text = f"{2 * self.radius + 1} x {2 * self.rows_reach + 1}, arms {self.arm_x}x{self.arm_y}"
+        if self.wide_x or self.wide_y:
+            text += f", object parts {2 * self.wide_x + 1} x {2 * self.wide_y + 1}"
+        return text
+
+
+def _rectangle(rx: int, ry: int) -> list[tuple[int, int]]:
+    drow, dcol = np.mgrid[-ry : ry + 1, -rx : rx + 1]
+    return list(zip(drow.ravel().tolist(), dcol.ravel().tolist(), strict=True))
 
 
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
@@ -100,7 +136,12 @@ def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
 
 
 class RowStore:
-    """Accumulates deduplicated rows from a stream of transitions (arrays only)."""
+    """Accumulates deduplicated rows from a stream of transitions (arrays only).
+
+    A target cell with any of ``wide_attributes`` (an object part) sees the whole window; any
+    other sees only the narrow part, the rest of its row reading :data:`UNSEEN_TYPE`, so that
+    its rows deduplicate as well as with the narrow window alone.
+    """
 
     def __init__(
         self,
@@ -108,12 +149,20 @@ class RowStore:
         outside: np.ndarray,
         window: Window = Window(),
         full_every: int = 200,
+        wide_attributes: np.ndarray | None = None,
     ):
         self.window = window
         self.full_every = full_every
         self.types = CellTypes(n_attributes, np.asarray(outside, dtype=bool))
         self.drow, self.dcol = window.offsets()
         self.window_size = len(self.drow)
+        self.narrow_size = window.narrow_size
+        self.wide_attributes = (
+            np.zeros(n_attributes, dtype=bool)
+            if wide_attributes is None
+            else np.asarray(wide_attributes, dtype=bool)
+        )
+        self._wide_types = np.zeros(0, dtype=bool)  # per cell type, grown with the table
         self._row_ids: dict[bytes, int] = {}
         self._windows: list[np.ndarray] = []
         self._actions: list[int] = []
@@ -173,7 +222,7 @@ class RowStore:
         else:
             self._frames_since_full += 1
             # windows that changed since the previous frame, and cells whose own value changes
-            cells = self._near(self._changed_before, h, w)
+            cells = self._near(self._changed_before, grid)
             if changed_cells.size:
                 cells = np.union1d(cells, changed_cells)
         row_ids = self._rows(grid, cells, action)
@@ -204,14 +253,27 @@ class RowStore:
             np.int64
         )
 
-    def _near(self, flat_cells: np.ndarray, h: int, w: int) -> np.ndarray:
+    def _near(self, flat_cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
+        """The cells whose window (narrow, or wide for object parts) holds one of ``flat_cells``."""
         if flat_cells.size == 0:
             return flat_cells
+        h, w = grid.shape
         rows, cols = np.divmod(flat_cells, w)
-        r = (rows[:, None] + self.drow[None]).ravel()
-        c = (cols[:, None] + self.dcol[None]).ravel()
+        r = (rows[:, None] - self.drow[None]).ravel()
+        c = (cols[:, None] - self.dcol[None]).ravel()
         keep = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        return np.unique(r[keep] * w + c[keep])
+        narrow = np.zeros((len(flat_cells), self.window_size), dtype=bool)
+        narrow[:, : self.narrow_size] = True
+        near = r[keep] * w + c[keep]
+        seen = narrow.ravel()[keep] | self._is_wide(grid.ravel()[near])
+        return np.unique(near[seen])
+
+    def _is_wide(self, types: np.ndarray) -> np.ndarray:
+        """Whether cells of these types see the wide window."""
+        table = self.types.table
+        if len(self._wide_types) < len(table):
+            self._wide_types = (np.stack(table) & self.wide_attributes).any(axis=1)
+        return self._wide_types[types]
 
     def _type_grid(self, state: np.ndarray) -> np.ndarray:
         n, h, w = state.shape
@@ -223,6 +285,9 @@ class RowStore:
         padded = np.pad(grid, r0, constant_values=OUTSIDE_TYPE)
         rows, cols = np.divmod(cells, w)
         windows = padded[rows[:, None] + r0 + self.drow[None], cols[:, None] + r0 + self.dcol[None]]
+        if self.narrow_size < self.window_size:
+            narrow = ~self._is_wide(grid.ravel()[cells])
+            windows[np.ix_(narrow, np.arange(self.narrow_size, self.window_size))] = UNSEEN_TYPE
         keys = np.concatenate([windows, np.full((len(cells), 1), action, np.uint16)], axis=1)
         keys = np.ascontiguousarray(keys)
         view = keys.view(np.dtype((np.void, keys.shape[1] * keys.itemsize))).ravel()
@@ -254,6 +319,7 @@ class RowStore:
             outcome_count=self._counts.copy(),
             type_attrs=self.types.matrix(),
             window=self.window,
+            wide_attributes=self.wide_attributes.copy(),
             bags=self.bags,
             step_rewards=np.array(self.step_rewards, dtype=np.int64),
             transitions=self.transitions,
@@ -280,6 +346,7 @@ class Dataset:
     occurrences: int
     excluded_steps: int
     masked_cells: int = 0
+    wide_attributes: np.ndarray | None = None  # the attributes of targets with the wide window
 
     @property
     def n_rows(self) -> int:

@@ -10,7 +10,7 @@ import pytest
 from schemalang.solver.features import DenseFeatures
 from schemalang.solver.greedy import holds, learn_conjunctions
 from schemalang.solver.learn import Learner
-from schemalang.solver.rows import Window
+from schemalang.solver.rows import RowStore, Window
 
 import schemalang
 from schemalang.agent.collect import ACTIONS, collect_rows, vocabulary_of
@@ -61,7 +61,7 @@ def test_multiple_instance_bags_are_explained_by_one_row_each():
 
 @pytest.fixture(scope="module")
 def mini_learner():
-    dataset = collect_rows("mini", 800, seed=1, deterministic=True, window=Window(4, 24, 0))
+    dataset = collect_rows("mini", 800, seed=1, deterministic=True)
     return Learner(dataset, vocabulary_of("mini"), ACTIONS)
 
 
@@ -69,7 +69,15 @@ def test_no_learned_schema_fires_on_a_training_negative(mini_learner):
     learner = mini_learner
     vocabulary = learner.vocabulary
     checked = 0
-    for name in ("ball", "moving[1,1]", "paddle[0,0]", "paddle[22,3]", "red"):
+    for name in (
+        "ball",
+        "moving[1,1]",
+        "paddle[0,0]",
+        "paddle[22,3]",
+        "red",
+        "empty",
+        "brick[0,3]",
+    ):
         a = vocabulary.index(name)
         off, on = learner.learn_attribute(a)
         label, clear, _ = learner.dataset.labels(a)
@@ -84,6 +92,38 @@ def test_no_learned_schema_fires_on_a_training_negative(mini_learner):
             assert not (fires & clear & ~label).any()
             checked += 1
     assert checked > 10
+
+
+def far_touch_dataset():
+    """A 1 x 9 world of [empty, ball, part]: the part at column 4 vanishes when the ball is three
+    cells from it, beyond the narrow window (radius 1) but inside the wide one (3)."""
+    rng = np.random.default_rng(0)
+    store = RowStore(3, np.zeros(3, dtype=bool), Window(radius=1, wide_x=3), 1, [0, 0, 1])
+    for _ in range(200):
+        ball = int(rng.choice([c for c in range(9) if c != 4]))
+        state = np.zeros((3, 1, 9), dtype=bool)
+        state[0], state[1, 0, ball], state[2, 0, 4] = True, True, True
+        state[0, 0, [ball, 4]] = False
+        after = state.copy()
+        if abs(ball - 4) == 3:
+            after[2, 0, 4], after[0, 0, 4] = False, True
+        store.start_episode(state)
+        store.add(0, after, 0)
+    return store.dataset()
+
+
+def test_a_schema_reading_the_wide_window_only_fires_on_object_parts():
+    learner = Learner(far_touch_dataset(), ["empty", "ball", "part"], ["noop"])
+    n_attributes, centre = 3, learner.dataset.centre
+    narrow = learner.dataset.window.narrow_size
+    _, on = learner.learn_attribute(0)  # empty: on where the part vanished
+    assert on.raw and on.unexplained == 0
+    for conjunction in on.raw:
+        cells, attributes = np.divmod(np.array(conjunction.features), n_attributes)
+        cell_feature = np.array(conjunction.features) < learner.features.n_cell_features
+        assert (cells[cell_feature] >= narrow).any()  # it reads the ball three cells away
+        assert learner.only_on_parts[attributes[cell_feature & (cells == centre)]].any()
+    assert learner.only_on_parts.tolist() == [False, False, True]
 
 
 def run_learn_cli(*args: str, **kwargs) -> subprocess.CompletedProcess:

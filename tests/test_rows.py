@@ -1,5 +1,5 @@
 import numpy as np
-from schemalang.solver.rows import OUTSIDE_TYPE, RowStore, Window
+from schemalang.solver.rows import OUTSIDE_TYPE, UNSEEN_TYPE, RowStore, Window
 
 # a 1 x 4 world with attributes [empty, a, b]
 EMPTY, A, B = 0, 1, 2
@@ -22,6 +22,34 @@ def test_window_shape_with_arms():
     assert len(cells) == 9 + 4 + 2
     assert {(0, 3), (0, -3), (2, 0), (-2, 0)} <= cells and (1, 2) not in cells
     assert Window(radius=1, arm_x=3).reach == 3
+
+
+def test_the_narrow_window_comes_first_and_the_wide_one_adds_a_rectangle():
+    window = Window(radius=1, arm_x=3, wide_x=2, wide_y=1)
+    drow, dcol = window.offsets()
+    cells = list(zip(drow.tolist(), dcol.tolist(), strict=True))
+    narrow = set(cells[: window.narrow_size])
+    assert narrow == set(zip(*Window(radius=1, arm_x=3).offsets(), strict=True))
+    assert set(cells[window.narrow_size :]) == {(r, c) for r in (-1, 0, 1) for c in (-2, 2)} - {
+        (0, -2),
+        (0, 2),
+    }
+    assert len(cells) == len(set(cells)) and window.reach == 3
+
+
+def test_only_object_parts_see_the_wide_window():
+    wide_b = np.array([False, False, True])  # b is a part of an object
+    rows = RowStore(3, np.zeros(3, dtype=bool), Window(radius=0, wide_x=3), 1, wide_b)
+    rows.start_episode(world("b", "-", "-", "a"))
+    rows.add(0, world("b", "-", "-", "a"), 0)
+    data = rows.dataset()
+    drow, dcol = data.window.offsets()
+    far_right = np.flatnonzero((drow == 0) & (dcol == 3))[0]
+    b_row = np.flatnonzero(data.current(B))[0]
+    a_row = np.flatnonzero(data.current(A))[0]
+    assert data.type_attrs[data.windows[b_row, far_right], A]  # b sees a three cells away
+    assert (data.windows[a_row, data.window.narrow_size :] == UNSEEN_TYPE).all()
+    assert not data.type_attrs[UNSEEN_TYPE].any()
 
 
 def test_identical_rows_merge_and_count_their_outcomes():

@@ -14,8 +14,24 @@ from schemalang.solver.rows import Dataset, RowStore, Window
 ACTIONS = ("noop", "left", "right")
 REWARDS = {"positive": 1, "negative": -1}
 OUTSIDE = ("wall",)
-# a 9 x 9 square plus the target's row out to 24 cells: a 23-px paddle's far end sees the wall
-DEFAULT_WINDOW = Window(4, 24, 0)
+# a 9 x 9 square plus the target's row out to 24 cells: a 23-px paddle's far end sees the wall;
+# a brick part sees 19 x 11, so that every part of an 8 x 4 brick sees a ball touching it
+DEFAULT_WINDOW = Window(4, 24, 0, wide_x=9, wide_y=5)
+OBJECT_PARTS = "brick["  # the attributes of targets that get the wide window
+
+
+def object_parts(vocabulary) -> np.ndarray:
+    """bool per attribute: a part of an object that vanishes whole (a brick part)."""
+    return np.array([key.startswith(OBJECT_PARTS) for key in vocabulary], dtype=bool)
+
+
+def new_row_store(vocabulary, window: Window = DEFAULT_WINDOW) -> RowStore:
+    return RowStore(
+        len(vocabulary),
+        np.isin(vocabulary, OUTSIDE),
+        window,
+        wide_attributes=object_parts(vocabulary),
+    )
 
 
 @dataclass(frozen=True)
@@ -100,7 +116,7 @@ def collect_rows(
 ) -> Dataset:
     """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``)."""
     vocabulary = vocabulary_of(env_name)
-    store = RowStore(len(vocabulary), np.isin(vocabulary, OUTSIDE), window)
+    store = new_row_store(vocabulary, window)
     add_transitions(store, transitions(env_name, frames, seed, policy, deterministic), progress)
     return store.dataset()
 

@@ -21,13 +21,7 @@ import numpy as np
 
 import schemalang
 from schemalang.agent.agent import PlanningAgent
-from schemalang.agent.collect import (
-    DEFAULT_WINDOW,
-    OUTSIDE,
-    add_transitions,
-    transitions,
-    vocabulary_of,
-)
+from schemalang.agent.collect import add_transitions, new_row_store, transitions, vocabulary_of
 from schemalang.agent.training import LearnJob, run_learn
 from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_bytes, atomic_write_text
@@ -73,7 +67,7 @@ def run_train(
     if state_path.exists():
         state = pickle.loads(state_path.read_bytes())
     else:
-        store = RowStore(len(vocabulary), np.isin(vocabulary, OUTSIDE), DEFAULT_WINDOW)
+        store = new_row_store(vocabulary)
         state = {"round": 0, "store": store, "history": []}
     plan = job.round_frames()
     done_frames = sum(plan[: state["round"]])

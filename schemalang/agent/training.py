@@ -19,7 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from schemalang import nodes as N
-from schemalang.agent.collect import ACTIONS, OUTSIDE, REWARDS, collect_rows, vocabulary_of
+from schemalang.agent.collect import (
+    ACTIONS,
+    DEFAULT_WINDOW,
+    OUTSIDE,
+    REWARDS,
+    collect_rows,
+    vocabulary_of,
+)
 from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_bytes, atomic_write_text
 from schemalang.parser import parse
@@ -38,6 +45,9 @@ class LearnJob:
     radius: int = 4
     arm_x: int = 24
     arm_y: int = 0
+    radius_y: int | None = None
+    wide_x: int = DEFAULT_WINDOW.wide_x
+    wide_y: int = DEFAULT_WINDOW.wide_y
     budget: int = 2000
     min_support: float = 3.0
 
@@ -59,13 +69,18 @@ def _save_dataset(ds: Dataset, path: Path) -> None:
         outcome_type=ds.outcome_type,
         outcome_count=ds.outcome_count,
         type_attrs=ds.type_attrs,
-        window=np.array([ds.window.radius, ds.window.arm_x, ds.window.arm_y]),
+        window=np.array(_window_fields(ds.window)),
+        wide_attributes=ds.wide_attributes,
         bag_rows=np.concatenate(ds.bags) if ds.bags else np.zeros(0, np.int64),
         bag_lengths=lengths,
         step_rewards=ds.step_rewards,
         counts=np.array([ds.transitions, ds.occurrences, ds.excluded_steps]),
     )
     atomic_write_bytes(path, buffer.getvalue())
+
+
+def _window_fields(w: Window) -> list[int]:
+    return [w.radius, w.arm_x, w.arm_y, w.rows_reach, w.wide_x, w.wide_y]
 
 
 def _load_dataset(path: Path) -> Dataset:
@@ -80,6 +95,7 @@ def _load_dataset(path: Path) -> Dataset:
             outcome_count=data["outcome_count"],
             type_attrs=data["type_attrs"],
             window=Window(*(int(x) for x in data["window"])),
+            wide_attributes=data["wide_attributes"],
             bags=list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else [],
             step_rewards=data["step_rewards"],
             transitions=transitions,
@@ -97,7 +113,7 @@ def _cached_or_collected(job: LearnJob, rows_path: Path, log) -> Dataset:
         if log:
             log("collect", done, job.frames)
 
-    window = Window(job.radius, job.arm_x, job.arm_y)
+    window = Window(job.radius, job.arm_x, job.arm_y, job.radius_y, job.wide_x, job.wide_y)
     dataset = collect_rows(
         job.env, job.frames, job.seed, job.policy, job.deterministic, window, progress=collected
     )
@@ -187,7 +203,7 @@ def run_learn(
     mode = "deterministic" if job.deterministic else "stochastic"
     default_comment = (
         f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
-        f"policy, seed {job.seed}); window radius {job.radius}, arms {job.arm_x}x{job.arm_y}."
+        f"policy, seed {job.seed}); window {dataset.window.describe()}."
     )
     program = N.Program(
         header + tuple(schemas), header=(f" {comment}" if comment else default_comment,)

@@ -37,6 +37,18 @@ def nonnegative_int(text: str) -> int:
     return value
 
 
+def reach_pair(text: str) -> tuple[int, int]:
+    """``COLSxROWS``, e.g. ``9x5``."""
+    cols, sep, rows = text.lower().partition("x")
+    try:
+        pair = (int(cols), int(rows))
+    except ValueError:
+        pair = None
+    if not sep or pair is None or min(pair) < 0:
+        raise argparse.ArgumentTypeError(f"expected COLSxROWS such as 9x5, got {text!r}")
+    return pair
+
+
 def positive_int(text: str) -> int:
     value = int(text)
     if value < 1:

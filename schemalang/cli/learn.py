@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from schemalang.cli.common import add_env_arguments, emit_json, nonnegative_int, positive_int
+from schemalang.cli.common import (
+    add_env_arguments,
+    emit_json,
+    nonnegative_int,
+    positive_int,
+    reach_pair,
+)
 
 
 def register(subparsers) -> None:
@@ -21,7 +27,16 @@ def register(subparsers) -> None:
     parser.add_argument("-o", "--output", required=True, metavar="MODEL.schema")
     parser.add_argument("--resume", action="store_true", help="continue from MODEL.ckpt/")
     parser.add_argument(
-        "--radius", type=nonnegative_int, default=4, help="square neighbourhood radius (default 4)"
+        "--radius",
+        type=nonnegative_int,
+        default=4,
+        help="columns the neighbourhood reaches each side (default 4)",
+    )
+    parser.add_argument(
+        "--radius-y",
+        type=nonnegative_int,
+        default=None,
+        help="rows it reaches above and below (default: the same as --radius)",
     )
     parser.add_argument(
         "--arm-x",
@@ -30,6 +45,14 @@ def register(subparsers) -> None:
         help="reach along the target's row (default 24: a paddle sees the wall)",
     )
     parser.add_argument("--arm-y", type=nonnegative_int, default=0, help="reach along its column")
+    parser.add_argument(
+        "--wide",
+        type=reach_pair,
+        default=None,
+        metavar="COLSxROWS",
+        help="reach of a brick part's window (default 9x5: every part of a brick sees a ball "
+        "touching it; 0x0 gives bricks the same window as everything else)",
+    )
     parser.add_argument(
         "--budget", type=positive_int, default=2000, help="schemas per target, at most"
     )
@@ -48,22 +71,27 @@ def register(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from schemalang.agent.collect import DEFAULT_WINDOW
     from schemalang.agent.training import LearnJob, run_learn
     from schemalang.envs import resolve
     from schemalang.progress import Progress
 
     variant = resolve(args.env)
+    wide = args.wide or (DEFAULT_WINDOW.wide_x, DEFAULT_WINDOW.wide_y)
     job = LearnJob(
         variant.short,
         args.frames,
         args.seed,
         args.policy,
         args.deterministic,
-        args.radius,
-        args.arm_x,
-        args.arm_y,
-        args.budget,
-        args.min_support,
+        radius=args.radius,
+        arm_x=args.arm_x,
+        arm_y=args.arm_y,
+        radius_y=args.radius_y,
+        wide_x=wide[0],
+        wide_y=wide[1],
+        budget=args.budget,
+        min_support=args.min_support,
     )
     bars: dict[str, Progress] = {}
 
