@@ -308,11 +308,20 @@ class RowStore:
         return ids[inverse.ravel()]
 
     # ------------------------------------------------------------------ results
+    def _window_matrix(self, chunk: int = 65536) -> np.ndarray:
+        """The rows' windows, column-major as the learner reads them, filled a chunk at a time
+        (a row-major matrix and its transposed copy would need twice the memory at the peak)."""
+        out = np.empty((len(self._windows), self.window_size), dtype=np.uint16, order="F")
+        for start in range(0, len(self._windows), chunk):
+            block = self._windows[start : start + chunk]
+            out[start : start + len(block)] = np.stack(block) if block else 0
+        return out
+
     def dataset(self) -> Dataset:
         self._merge()
         rows_of, types_of = np.divmod(self._keys, TYPE_SPACE)
         return Dataset(
-            windows=np.array(self._windows, dtype=np.uint16).reshape(-1, self.window_size),
+            windows=self._window_matrix(),
             actions=np.array(self._actions, dtype=np.int64),
             outcome_row=rows_of,
             outcome_type=types_of,

@@ -61,13 +61,13 @@ class Protocol:
         return 1000 if variant == NEGATIVE else 2500
 
 
-QUICK = Protocol(
+QUICK = Protocol(  # <= 10 minutes on a 2-core machine
     train_seeds=1,
-    frames=10_000,
-    negative_frames=8_000,
+    frames=8_000,
+    negative_frames=5_000,
     episodes=1,
     max_frames=400,
-    curve_points=(0.4, 1.0),
+    curve_points=(0.5, 1.0),
     variants=("standard", "offset-paddle", "middle-wall", NEGATIVE),
 )
 

@@ -17,7 +17,7 @@ def register(subparsers) -> None:
         description="The paper's protocol: learn Mini per training seed, play Standard, "
         "OffsetPaddle, MiddleWall, RandomTarget, Juggling zero-shot; learn RandomNegative, play "
         "HalfNegative; random and oracle baselines. Without --full a quick preset runs (1 seed, "
-        "10k frames of Mini, 8k of RandomNegative, 400-frame episodes, four variants). "
+        "8k frames of Mini, 5k of RandomNegative, 400-frame episodes, four variants). "
         "Writes results.md, results.json and curve.png into -o DIR; models are kept there, "
         "so a re-run resumes.",
     )
