@@ -233,7 +233,7 @@ def _lp(
 def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:
     """Solve one covering LP with GLOP through MathOpt's proto interface, the model filled from
     numpy arrays. (MathOpt's ``Model`` would turn the proto into a model and back, and parse a
-    basis we never use: 60% of the time of these small LPs, measured.)"""
+    basis we never use: over half the time of these small LPs, measured.)"""
     n = len(cost)
     proto = model_pb2.ModelProto()
     proto.variables.ids.extend(range(n))

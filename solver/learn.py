@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from schemalang.solver.features import WindowFeatures
 from schemalang.solver.greedy import Conjunction, GreedyStats, holds, learn_conjunctions
-from schemalang.solver.rows import Dataset, window_offsets
+from schemalang.solver.rows import Dataset, attribute_mask, window_offsets
 
 from schemalang import nodes as N
 from schemalang.vocabulary import declare_attributes
@@ -111,11 +111,7 @@ class Learner:
         unless it only deactivates such an attribute, which is a no-op anywhere else.
         """
         ds = self.dataset
-        wide = (
-            np.zeros(len(self.vocabulary), dtype=bool)
-            if ds.wide_attributes is None
-            else np.asarray(ds.wide_attributes, dtype=bool)
-        )
+        wide = attribute_mask(ds.wide_attributes, len(self.vocabulary))
         type_is_wide = (ds.type_attrs & wide).any(axis=1)
         seen = np.zeros(len(ds.type_attrs), dtype=bool)
         seen[ds.windows[:, ds.centre] if ds.n_rows else []] = True

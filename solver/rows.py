@@ -126,6 +126,13 @@ class Window:
         return text
 
 
+def attribute_mask(mask, n_attributes: int) -> np.ndarray:
+    """``mask`` as a bool array per attribute; None selects none."""
+    if mask is None:
+        return np.zeros(n_attributes, dtype=bool)
+    return np.asarray(mask, dtype=bool)
+
+
 def _rectangle(rx: int, ry: int) -> list[tuple[int, int]]:
     drow, dcol = np.mgrid[-ry : ry + 1, -rx : rx + 1]
     return list(zip(drow.ravel().tolist(), dcol.ravel().tolist(), strict=True))
@@ -157,11 +164,7 @@ class RowStore:
         self.drow, self.dcol = window.offsets()
         self.window_size = len(self.drow)
         self.narrow_size = window.narrow_size
-        self.wide_attributes = (
-            np.zeros(n_attributes, dtype=bool)
-            if wide_attributes is None
-            else np.asarray(wide_attributes, dtype=bool)
-        )
+        self.wide_attributes = attribute_mask(wide_attributes, n_attributes)
         self._wide_types = np.zeros(0, dtype=bool)  # per cell type, grown with the table
         self._row_ids: dict[bytes, int] = {}
         self._windows: list[np.ndarray] = []
