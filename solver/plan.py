@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import enum
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -26,6 +27,7 @@ from schemalang.solver.encode import Encoder
 from schemalang.solver.rollout import rollout
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
 from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled, prev_vars
+from schemalang.solver.work import SECONDS_PER_PROPAGATION, WorkBudget, nominal_seconds
 
 from schemalang.network import Network
 
@@ -93,25 +95,46 @@ class PlanResult:
         }
 
 
+Budget = float | WorkBudget | None  # wall-clock seconds, nominal seconds of work, or none
+
+
 class _Deadline:
+    """A budget's end on a clock: wall-clock time, or, for a :class:`WorkBudget`, the work
+    the problem has done (so that the answer does not depend on the machine's load)."""
+
     BUILDING_SHARE = 0.5  # of a budget, the part the unrolling may use: the rest is the solver's
 
-    def __init__(self, seconds: float | None):
-        now = time.perf_counter()
+    def __init__(self, budget: Budget, work_clock: Callable[[], float]):
+        self.work_clock = work_clock
+        self.by_work = isinstance(budget, WorkBudget)
+        seconds = budget.seconds if isinstance(budget, WorkBudget) else budget
+        now = self.now()
         self.end = None if seconds is None else now + seconds
         self.building_end = None if seconds is None else now + self.BUILDING_SHARE * seconds
+
+    def now(self) -> float:
+        return self.work_clock() if self.by_work else time.perf_counter()
 
     def share(self, fraction: float) -> _Deadline:
         """A deadline for a first part of what is left."""
         left = self.left()
-        return _Deadline(None if left is None else fraction * left)
+        part = None if left is None else fraction * left
+        if self.by_work and part is not None:
+            return _Deadline(WorkBudget(part), self.work_clock)
+        return _Deadline(part, self.work_clock)
 
     def left(self) -> float | None:
-        return None if self.end is None else max(0.0, self.end - time.perf_counter())
+        return None if self.end is None else max(0.0, self.end - self.now())
 
-    @property
-    def passed(self) -> bool:
-        return self.end is not None and time.perf_counter() >= self.end
+    def building_over(self) -> bool:
+        return self.building_end is not None and self.now() >= self.building_end
+
+    def solver_limits(self) -> dict:
+        """What is left, as :meth:`SatSolver.solve`'s limits."""
+        left = self.left()
+        if self.by_work and left is not None:
+            return {"propagations": int(left / SECONDS_PER_PROPAGATION)}
+        return {"budget": left}
 
 
 class Problem:
@@ -152,8 +175,7 @@ class Problem:
 
     def _reach(self, t: int, deadline: _Deadline | None = None) -> int:
         """Unroll up to step ``t`` if need be; the last step that can be queried (<= t)."""
-        end = deadline.building_end if deadline is not None else None
-        built = self.unrolled.extend(t, end)
+        built = self.unrolled.extend(t, deadline.building_over if deadline is not None else None)
         self.encoder.sync()
         return min(t, built)
 
@@ -167,6 +189,16 @@ class Problem:
         self.sat.close()
 
     # ------------------------------------------------------------------ encoding
+    def work_done(self) -> float:
+        """The work this problem has done so far, in nominal seconds (see :mod:`solver.work`)."""
+        u = self.unrolled
+        return nominal_seconds(
+            len(u.steps), u.firings_seen, self.sat.n_clauses, self.sat.propagations
+        )
+
+    def _deadline(self, timeout: Budget) -> _Deadline:
+        return _Deadline(timeout, self.work_done)
+
     def _sink(self, clauses: list[list[int]]) -> None:
         if self._record is not None:
             self._record.extend(clauses)
@@ -303,16 +335,16 @@ class Problem:
         return None
 
     # ------------------------------------------------------------------ queries
-    def earliest(self, timeout: float | None = None) -> PlanResult:
+    def earliest(self, timeout: Budget = None) -> PlanResult:
         """The soonest step at which a positive reward can happen within the horizon."""
-        return self._earliest(_Deadline(timeout))
+        return self._earliest(self._deadline(timeout))
 
     def _earliest(self, deadline: _Deadline) -> PlanResult:
         bound = self._earliest_possible(deadline)
         for h in range(bound or self.horizon + 1, self.horizon + 1):
             if self._reach(h, deadline) < h:
                 break  # the unrolling was cut short
-            answer = self.sat.solve([self.goal(h)], deadline.left())
+            answer = self.sat.solve([self.goal(h)], **deadline.solver_limits())
             if answer is None:
                 return self._finish(PlanResult(Status.TIMEOUT, earliest_possible=bound))
             if answer:
@@ -325,7 +357,7 @@ class Problem:
         return self._finish(PlanResult(Status.UNREACHABLE, earliest_possible=bound))
 
     def fewest_penalties(
-        self, step: int | None = None, timeout: float | None = None, within: int | None = None
+        self, step: int | None = None, timeout: Budget = None, within: int | None = None
     ) -> PlanResult:
         """A plan with the fewest penalty steps among steps 1..``within``, with a positive
         reward by ``step``.
@@ -335,7 +367,7 @@ class Problem:
         search tightens a totalizer bound after each plan found; out of time, the best plan so
         far comes back with ``complete`` false.
         """
-        return self._fewest(step, _Deadline(timeout), within)
+        return self._fewest(step, self._deadline(timeout), within)
 
     def _fewest(
         self, step: int | None, deadline: _Deadline, within: int | None = None
@@ -351,7 +383,7 @@ class Problem:
         base = [self.goal(step)] if step is not None else []
         free = [p for p in lits if p > 0]
         status = Status.REACHABLE if step is not None else Status.UNREACHABLE
-        answer = self.sat.solve(base, deadline.left())
+        answer = self.sat.solve(base, **deadline.solver_limits())
         if answer is None:
             return self._finish(PlanResult(Status.TIMEOUT, unavoidable=unavoidable))
         if not answer:  # the required reward is not reachable by `step`
@@ -364,7 +396,7 @@ class Problem:
             self._sink(totalizer.cnf.clauses)
             while len(best[1]) > len(unavoidable):
                 k = len(best[1]) - len(unavoidable)  # penalties taken that might be avoided
-                answer = self.sat.solve([*base, -totalizer.rhs[k - 1]], deadline.left())
+                answer = self.sat.solve([*base, -totalizer.rhs[k - 1]], **deadline.solver_limits())
                 if answer is None:
                     complete = False
                     break
@@ -384,16 +416,16 @@ class Problem:
             )
         )
 
-    def avoid_earliest_penalties(self, timeout: float | None = None) -> PlanResult:
+    def avoid_earliest_penalties(self, timeout: Budget = None) -> PlanResult:
         """No reward wanted: go through the possible penalties in time order, taking those no
         plan avoids, and stop at the first one that can be avoided (the paper's "backtrack from
         the earliest predicted negative reward"); later ones are the next decision's."""
-        return self._avoid_earliest(_Deadline(timeout))
+        return self._avoid_earliest(self._deadline(timeout))
 
     def _avoid_earliest(self, deadline: _Deadline) -> PlanResult:
         unavoidable, kept = [], []
         complete, span = True, self.horizon
-        answer = self.sat.solve([], deadline.left())
+        answer = self.sat.solve([], **deadline.solver_limits())
         if not answer:  # None: out of time; False cannot happen (some action sequence exists)
             return self._finish(PlanResult(Status.TIMEOUT))
         for t in range(1, self.horizon + 1):
@@ -405,13 +437,13 @@ class Problem:
                 unavoidable.append(t)
             if p <= 0:
                 continue
-            happens = self.sat.solve([*kept, p], deadline.left())
+            happens = self.sat.solve([*kept, p], **deadline.solver_limits())
             if happens is None:
                 complete, span = False, t - 1
                 break
             if not happens:  # the forward pass was too optimistic: no plan takes it
                 continue
-            answer = self.sat.solve([*kept, -p], deadline.left())
+            answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
             if answer is None:
                 complete = False
             if answer:
@@ -447,18 +479,18 @@ class Problem:
             if m >= t:
                 continue
             idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(t - m, t)])
-            if self.sat.solve([*assumptions, *idle], deadline.left()):
+            if self.sat.solve([*assumptions, *idle], **deadline.solver_limits()):
                 return
-        self.sat.solve(assumptions, deadline.left())  # back to a plan without slack
+        self.sat.solve(assumptions, **deadline.solver_limits())  # back to a plan without slack
 
-    def decide(self, timeout: float | None = None) -> PlanResult:
+    def decide(self, timeout: Budget = None) -> PlanResult:
         """The paper's planning step: soonest positive reward, then fewest penalties keeping it;
         with no positive reward in reach, avoid the earliest penalties.
 
         With a budget, the reward search has the first 60% of it; if it finds none in that
         time, the answer is a timeout that still carries a penalty-avoiding plan when one was
         found with the rest."""
-        deadline = _Deadline(timeout)
+        deadline = self._deadline(timeout)
         first = self._earliest(deadline.share(self.REWARD_SEARCH_SHARE))
         if first.status is Status.TIMEOUT and self.negative.size:
             # no reward found in the time the search had: the best answer left is a plan that
@@ -529,7 +561,7 @@ class Planner:
         h = horizon or self.horizon
         return Problem(self.network, state, h, self.solver, self.max_groundings, firings)
 
-    def earliest(self, state, horizon: int | None = None, timeout: float | None = None):
+    def earliest(self, state, horizon: int | None = None, timeout: Budget = None):
         """The soonest reachable positive reward from ``state``."""
         with self.problem(state, horizon) as problem:
             return problem.earliest(timeout)
@@ -538,7 +570,7 @@ class Planner:
         self,
         state,
         horizon: int | None = None,
-        timeout: float | None = None,
+        timeout: Budget = None,
         firings: Firings | None = None,
     ):
         """The paper's planning step from ``state`` (see :meth:`Problem.decide`)."""

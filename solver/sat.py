@@ -12,6 +12,7 @@ import time
 from collections.abc import Iterable
 
 from pysat.solvers import Solver, SolverNames
+from schemalang.solver.work import PROPAGATIONS_PER_CONFLICT, SECONDS_PER_PROPAGATION
 
 from schemalang.errors import UsageError
 
@@ -19,6 +20,14 @@ DEFAULT_SOLVER = "g4"
 _REFUSED = {"kissat404": "ignores assumptions", "lingeling": "cannot be interrupted"}
 _REFUSED |= {"ergo": "is not a CDCL solver with assumptions"}
 
+
+# how a work budget reaches each solver: propagations where it counts them (the rest)
+_CONFLICTS_ONLY = {"cadical103", "cadical153", "cadical195", "cadical300"}
+_TIME_ONLY = {
+    "maplecm",
+    "maplesat",
+    "cryptosat",
+}  # honour neither limit: the budget's equivalent in time
 
 SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
 SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
@@ -29,12 +38,13 @@ def solver_names() -> list[str]:
     return list(SOLVERS)
 
 
-def canonical_name(name: str) -> str:
+def solver_family(name: str) -> str:
+    """python-sat's family name of a solver alias (``g4`` -> ``glucose4``)."""
     for family, aliases in vars(SolverNames).items():
         if not family.startswith("_") and name in aliases:
             if family in _REFUSED:
                 raise UsageError(f"solver {name!r} {_REFUSED[family]}; pick another")
-            return name
+            return family
     raise UsageError(f"unknown solver {name!r} (known: {', '.join(solver_names())})")
 
 
@@ -42,11 +52,13 @@ class SatSolver:
     """An incremental solver; a context manager like pysat's, with budgets in seconds."""
 
     def __init__(self, name: str = DEFAULT_SOLVER):
-        self.name = canonical_name(name)
+        self.family = solver_family(name)
+        self.name = name
         self._solver = Solver(name=self.name)
         self.calls = 0
         self.solve_time = 0.0
         self.n_clauses = 0
+        self.propagations = 0  # in all calls so far
         self._model: set[int] | None = None
         self._satisfied = False  # whether the last call found a model
 
@@ -76,29 +88,57 @@ class SatSolver:
             if enabled:
                 gc.enable()
 
-    def solve(self, assumptions: list[int], budget: float | None = None) -> bool | None:
-        """True (sat), False (unsat) or None when the budget ran out first."""
+    def solve(
+        self,
+        assumptions: list[int],
+        budget: float | None = None,
+        propagations: int | None = None,
+    ) -> bool | None:
+        """True (sat), False (unsat) or None when a budget ran out first: ``budget`` seconds
+        of wall-clock time, or ``propagations`` (conflicts, at a fixed ratio, for solvers that
+        cannot count propagations; solvers that honour neither get the equivalent in time)."""
         self.calls += 1
         self._model = None
         start = time.perf_counter()
         answer = None
         try:
-            if budget is None:
+            if propagations is not None:
+                answer = self._solve_with_work_limit(assumptions, propagations)
+            elif budget is None:
                 answer = self._solver.solve(assumptions=assumptions)
             elif budget > 0:
-                timer = threading.Timer(budget, self._solver.interrupt)
-                timer.start()
-                try:
-                    answer = self._solver.solve_limited(
-                        assumptions=assumptions, expect_interrupt=True
-                    )
-                finally:
-                    timer.cancel()
-                    self._solver.clear_interrupt()
+                answer = self._solve_with_time_limit(assumptions, budget)
             return answer
         finally:
             self._satisfied = answer is True
             self.solve_time += time.perf_counter() - start
+            self.propagations = self._solver.accum_stats().get("propagations", 0)
+
+    def _solve_with_time_limit(self, assumptions: list[int], budget: float) -> bool | None:
+        timer = threading.Timer(budget, self._solver.interrupt)
+        timer.start()
+        try:
+            return self._solver.solve_limited(assumptions=assumptions, expect_interrupt=True)
+        finally:
+            timer.cancel()
+            self._solver.clear_interrupt()
+
+    def _solve_with_work_limit(self, assumptions: list[int], propagations: int) -> bool | None:
+        if propagations <= 0:
+            return None
+        family = self.family
+        if family in _TIME_ONLY:
+            return self._solve_with_time_limit(assumptions, propagations * SECONDS_PER_PROPAGATION)
+        if family in _CONFLICTS_ONLY:
+            limit = self._solver.conf_budget
+            limit(propagations // PROPAGATIONS_PER_CONFLICT + 1)
+        else:
+            limit = self._solver.prop_budget
+            limit(propagations)
+        try:
+            return self._solver.solve_limited(assumptions=assumptions)
+        finally:
+            limit(-1)
 
     @property
     def has_model(self) -> bool:

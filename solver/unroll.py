@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -268,6 +269,7 @@ class Unrolled:
         self.cut = False
         self.out_of_time = False  # whether a deadline ever stopped an extension
         self.seconds = 0.0  # time spent unrolling
+        self.firings_seen = 0  # groundings the steps built looked at (their work)
         n_attr, height, width = state.shape
         self.cells = cells = height * width
         n_act = len(network.actions)
@@ -296,14 +298,14 @@ class Unrolled:
         """Clauses of the full grounding of the steps built, with nothing folded."""
         return self._naive_per_step * len(self.steps)
 
-    def extend(self, t: int, deadline: float | None = None) -> int:
+    def extend(self, t: int, out_of_time: Callable[[], bool] | None = None) -> int:
         """Unroll up to step ``t`` (at most the requested horizon); the steps now built.
 
-        ``deadline`` is a ``time.perf_counter()`` value past which no further step is built."""
+        No further step is built once ``out_of_time()`` is true (one step always is)."""
         start = time.perf_counter()
         try:
             while len(self.steps) < min(t, self.requested) and not self.cut:
-                if deadline is not None and time.perf_counter() >= deadline and self.steps:
+                if out_of_time is not None and self.steps and out_of_time():
                     self.out_of_time = True
                     break
                 if self._kept + self._firings.keys.size > self.max_groundings:
@@ -323,6 +325,7 @@ class Unrolled:
         network, cells, flags = self.network, self.cells, self._flags
         flat_must, flat_may, var_of, next_of = self._must, self._may, self._var_of, self._next_of
         firings, layer = self._firings, self.layers[-1]
+        self.firings_seen += firings.keys.size
         kind, head = network.head_kind, network.head_index
         n_act, n_rewards = len(network.actions), len(network.rewards)
         top = self.top

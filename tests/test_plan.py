@@ -14,6 +14,7 @@ from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SatSolver
 from schemalang.solver.unroll import Firings
+from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
 from schemalang.errors import UsageError
@@ -226,6 +227,47 @@ def test_a_tiny_budget_times_out_promptly():
     result = Planner(network, horizon=80).earliest(state, timeout=30)
     assert result.status is Status.REACHABLE and result.step == 60  # 59 moves, then the hit
     assert set(result.actions[:59]) == {"right"}
+
+
+def test_a_work_budget_gives_the_same_answer_however_slow_the_machine():
+    """A budget in work (nominal seconds) stops the unrolling and the solver at the same
+    point whether each step takes no time or 10 ms: the answer does not depend on the load."""
+    network, state = spreading_world()
+    answers = []
+    for delay in (0.0, 0.01):
+        with Planner(network, horizon=400).problem(state) as problem:
+            extend = problem.unrolled.extend
+
+            def slow_extend(t, out_of_time=None, extend=extend, problem=problem, delay=delay):
+                built = len(problem.unrolled.steps)
+                while built < t:
+                    time.sleep(delay)
+                    if extend(built + 1, out_of_time) == built:
+                        break  # the budget stopped it
+                    built += 1
+                return built
+
+            problem.unrolled.extend = slow_extend
+            result = problem.decide(timeout=WorkBudget(0.04))
+        answers.append((result.status, result.stats.unrolled_steps, result.actions))
+    assert answers[0] == answers[1]
+    assert answers[0][0] is Status.TIMEOUT and 0 < answers[0][1] < 30  # 29 steps cost > 0.02
+    with Planner(network, horizon=400).problem(state) as problem:
+        assert problem.decide(timeout=WorkBudget(1.0)).step == 30
+
+
+@pytest.mark.parametrize("name", ["g4", "cd195", "m22"])
+def test_a_propagation_limit_stops_a_hard_query(name):
+    from pysat.examples.genhard import PHP
+
+    with SatSolver(name) as solver:
+        solver.add(PHP(9).clauses)  # pigeonhole: unsatisfiable, and hard for CDCL
+        start = time.perf_counter()
+        assert solver.solve([], propagations=10_000) is None
+        assert time.perf_counter() - start < 1 and solver.propagations > 0
+    with SatSolver(name) as solver:
+        solver.add([[1, 2], [-1, 2], [-2, 3]])
+        assert solver.solve([], propagations=10_000) is True
 
 
 def test_unknown_and_unsafe_solvers_are_refused():
