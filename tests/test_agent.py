@@ -1,6 +1,7 @@
 """The planner on the real game, the agent, play, the oracle and the evaluation protocol."""
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,79 @@ def test_the_agent_gets_the_rewards_it_plans_for():
         state = info["entities"]
         assert (reward > 0) == (t == promised)
     assert agent.stats.decisions == 1  # the plan held all the way
+
+
+CONVEYOR = """attribute a, wall
+action noop, left
+reward pain = -1
+outside wall
+schema carried: a@(-1,0) -> a
+schema leaves: a -> not a
+schema falls: a & wall@(1,0) -> reward pain
+"""
+
+
+@pytest.mark.parametrize("width, first_look_again", [(10, 3), (30, 5)])
+def test_with_nothing_in_sight_the_agent_looks_again_when_an_event_nears(width, first_look_again):
+    """A token carried right falls off the end (a penalty no action changes). With a horizon
+    of 8 and the fall at step 10, the agent decides again two frames in, as soon as the fall
+    is inside the horizon, not halfway through the plan; with the fall far away, halfway."""
+    network = schemalang.compile_program(schemalang.parse(CONVEYOR), ["a", "wall"])
+    state = np.zeros((2, 1, width), dtype=bool)
+    state[0, 0, 0] = True
+    agent = PlanningAgent(network, horizon=8, decision_budget=None)
+    decided_at = []
+    for frame in range(1, 6):
+        before = agent.stats.decisions
+        action = agent.act(state)
+        if agent.stats.decisions > before:
+            decided_at.append(frame)
+        state, _ = network.predict(state, action)
+    assert decided_at[:2] == [1, first_look_again]
+
+
+def test_an_event_that_appears_mid_plan_brings_the_next_decision_forward():
+    """The token appears only on the second frame (like a ball after a respawn, which the
+    first frame shows with no velocity): the plan still holds, but the fall now ten steps away
+    is in sight two frames later, so the agent decides again at frame 4, not at halfway (5)."""
+    network = schemalang.compile_program(schemalang.parse(CONVEYOR), ["a", "wall"])
+    state = np.zeros((2, 1, 10), dtype=bool)
+    agent = PlanningAgent(network, horizon=8, decision_budget=None)
+    decided_at = []
+    for frame in range(1, 6):
+        if frame == 2:
+            state[0, 0, 0] = True
+        before = agent.stats.decisions
+        action = agent.act(state)
+        if agent.stats.decisions > before:
+            decided_at.append(frame)
+        state, _ = network.predict(state, action)
+    assert decided_at[:2] == [1, 4] and agent.stats.kept_after_departure == 1
+
+
+def test_a_seed_plays_the_same_game_however_busy_the_machine(monkeypatch):
+    """Decision budgets count work, not time: with budgets small enough to cut decisions
+    short, a run whose forward pass is slowed down (a loaded machine) acts exactly alike."""
+    from schemalang.solver.unroll import Unrolled
+
+    def actions_played() -> tuple[list[int], int]:
+        env, state = observe_env("standard", seed=3, steps=60, deterministic=False)
+        agent = PlanningAgent(network_for(env), horizon=HORIZON, decision_budget=0.01, seed=3)
+        played = []
+        for _ in range(40):
+            played.append(agent.act(state))
+            state = env.step(played[-1])[4]["entities"]
+        return played, agent.stats.timeouts
+
+    fast, cut_short = actions_played()
+    advance = Unrolled._advance
+
+    def slow_advance(self):
+        time.sleep(0.002)
+        advance(self)
+
+    monkeypatch.setattr(Unrolled, "_advance", slow_advance)
+    assert actions_played() == (fast, cut_short) and cut_short > 0
 
 
 def test_play_cli_prints_scores_json_and_records_a_gif(tmp_path, capsys):

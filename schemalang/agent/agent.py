@@ -17,9 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from schemalang.network import Network
-from schemalang.solver.plan import Planner, Status
+from schemalang.solver.plan import Budget, Planner, Status
 from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.sat import DEFAULT_SOLVER
+from schemalang.solver.work import WorkBudget
 
 
 @dataclass
@@ -44,12 +45,17 @@ class PlanningAgent:
         horizon: int = 50,
         solver: str = DEFAULT_SOLVER,
         decision_budget: float | None = 1.0,
+        wall_clock: bool = False,
         epsilon: float = 0.0,
         seed: int = 0,
     ):
+        """``decision_budget`` is in nominal seconds of work (:mod:`solver.work`), so that
+        the same seed plays the same game on any machine under any load; with ``wall_clock``
+        it is in seconds of elapsed time instead (None: no budget)."""
         self.network = network
         self.planner = Planner(network, horizon=horizon, solver=solver)
         self.decision_budget = decision_budget
+        self.wall_clock = wall_clock
         self.epsilon = epsilon
         self.rng = np.random.default_rng(seed)
         self.positive = network.reward_values > 0
@@ -91,30 +97,32 @@ class PlanningAgent:
         if np.array_equal(state, self._imagined[0]):
             return True
         # departed: does the rest of the plan still do as well from here?
-        states, rewards = self.planner.imagine(state, self._plan, self._tracker.at(state))
+        n = len(self._plan)
+        states, rewards = self._imagine(state, self._plan)
         if self._goal_step is not None and not rewards[self._goal_step - 1][self.positive].any():
             return False
-        if sum(bool(r[self.negative].any()) for r in rewards) > self._penalties:
+        if sum(bool(r[self.negative].any()) for r in rewards[:n]) > self._penalties:
             return False
-        self._imagined = states[:-1]
+        self._imagined = states[:n]
+        if self._replan_in is not None:  # what comes after the plan may have come nearer
+            self._replan_in = min(self._replan_in, self._until_in_sight(n, rewards))
         self.stats.kept_after_departure += 1
         return True
 
     def _replan(self, state: np.ndarray) -> None:
         start = time.perf_counter()
         result = self.planner.decide(
-            state, timeout=self.decision_budget, firings=self._tracker.at(state)
+            state, timeout=self._budget(1.0), firings=self._tracker.at(state)
         )
         if result.status is Status.TIMEOUT:
             self.stats.timeouts += 1
         if result.status is Status.TIMEOUT and not result.actions:
             # out of time with nothing to show: look half as far, which is much cheaper (the
             # unknown region grows with every step), rather than stand still and ask again
-            budget = self.decision_budget
             result = self.planner.decide(
                 state,
                 horizon=max(1, self.planner.horizon // 2),
-                timeout=None if budget is None else budget / 2,
+                timeout=self._budget(0.5),
                 firings=self._tracker.at(state),
             )
         elapsed = time.perf_counter() - start
@@ -127,14 +135,40 @@ class PlanningAgent:
             self._goal_step = result.step
         else:
             self._goal_step = None
-        # No reward in sight: look again halfway, for one may have come into the horizon. The
-        # whole plan is kept meanwhile, so that a departure is checked against the penalties
-        # it avoids beyond that point too.
-        look_again = max(1, int(len(plan) * self.LOOK_AGAIN))
-        self._replan_in = None if self._goal_step is not None else look_again
         if not plan:  # no answer in time: the first action (noop) for a few frames
-            plan, self._replan_in = [0] * self.WAIT_AFTER_TIMEOUT, None
-        states, rewards = self.planner.imagine(state, plan, self._tracker.at(state))
-        self._penalties = sum(bool(r[self.negative].any()) for r in rewards)
+            plan = [0] * self.WAIT_AFTER_TIMEOUT
+        states, rewards = self._imagine(state, plan)
+        self._penalties = sum(bool(r[self.negative].any()) for r in rewards[: len(plan)])
+        self._replan_in = None
+        if self._goal_step is None and result.actions:
+            # No reward in sight: look again halfway, for one may have come into the horizon,
+            # or sooner (see below). The whole plan is kept meanwhile, so that a departure is
+            # checked against the penalties it avoids beyond that point too.
+            halfway = max(1, int(len(plan) * self.LOOK_AGAIN))
+            self._replan_in = min(halfway, self._until_in_sight(len(plan), rewards))
         self._plan = plan
-        self._imagined = states[:-1]
+        self._imagined = states[: len(plan)]
+
+    def _budget(self, share: float) -> Budget:
+        """A share of the decision budget, in work unless the agent plays by the clock."""
+        if self.decision_budget is None:
+            return None
+        seconds = share * self.decision_budget
+        return seconds if self.wall_clock else WorkBudget(seconds)
+
+    def _imagine(self, state: np.ndarray, plan: list[int]):
+        """The network's rollout of ``plan`` from ``state`` and then of idling for another
+        horizon: states and rewards per step."""
+        names = self.network.actions
+        idle = [names.index("noop") if "noop" in names else 0] * self.planner.horizon
+        return self.planner.imagine(state, plan + idle, self._tracker.at(state))
+
+    def _until_in_sight(self, n: int, rewards: list[np.ndarray]) -> int:
+        """Frames until the first reward or penalty the network foresees after the ``n``
+        planned steps (idling after the plan) comes inside the horizon: a decision then has
+        the whole horizon to act on it (a ball falling from the bricks reaches the floor a
+        little more than 40 steps later), where one at the fixed halfway point may be late."""
+        for t in range(n, len(rewards)):
+            if rewards[t].any():  # at step t + 1 from now
+                return max(1, t + 1 - self.planner.horizon)
+        return len(rewards)

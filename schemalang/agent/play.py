@@ -41,6 +41,7 @@ def play_episode(
     horizon: int = 50,
     solver: str = "g4",
     decision_budget: float | None = 1.0,
+    wall_clock: bool = False,
     on_frame: Callable[[np.ndarray], None] | None = None,
 ) -> Episode:
     """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame."""
@@ -48,7 +49,12 @@ def play_episode(
     limit = max_frames if max_frames is not None else variant.max_episode_steps
     env = make(variant.short, entities=True, deterministic=deterministic, max_episode_steps=limit)
     agent = PlanningAgent(
-        network, horizon=horizon, solver=solver, decision_budget=decision_budget, seed=seed
+        network,
+        horizon=horizon,
+        solver=solver,
+        decision_budget=decision_budget,
+        wall_clock=wall_clock,
+        seed=seed,
     )
     start = time.perf_counter()
     observation, info = env.reset(seed=seed)

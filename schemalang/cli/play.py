@@ -17,7 +17,14 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         "--decision-budget",
         type=float,
         default=1.0,
-        help="seconds of solving per decision before the best plan so far is taken (default 1)",
+        help="planning per decision before the best plan so far is taken, in nominal seconds "
+        "of work, so that a seed plays the same game under any load (default 1)",
+    )
+    parser.add_argument(
+        "--wall-clock",
+        action="store_true",
+        help="count the decision budget in elapsed seconds instead (the game then depends on "
+        "the machine's speed and load)",
     )
     parser.add_argument(
         "--deterministic", action="store_true", help="no paddle slip, no bounce resampling"
@@ -75,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
             horizon=args.horizon,
             solver=args.solver,
             decision_budget=args.decision_budget,
+            wall_clock=args.wall_clock,
             on_frame=frames.append if frames is not None and k == 0 else None,
         )
         episodes.append(episode)
