@@ -9,6 +9,9 @@ Vocabulary (one global list, so that a model learned on one layout reads every o
 - ``wall``: a border wall or a middle-wall pixel (solid, never moves).
 - ``floor``: the invisible punishment rows at the bottom (a ball there is about to be lost).
 - ``ball``: a ball pixel.
+- ``brick_pixel``: a pixel of any brick, whatever its part and colour (the paper's "object
+  category" attribute: a schema about bricks in general needs one literal, not one per colour or
+  part; the language keeps ``brick`` for the family of parts).
 - ``paddle[du,dv]``: paddle part at offset (du, dv) from its lower-left pixel (23 x 4 parts).
 - ``brick[du,dv]``: brick part at offset (du, dv) inside its brick (8 x 4 parts).
 - one colour per palette entry (``red``, ``grey``, ``blue``, ...), on every visible object pixel.
@@ -60,7 +63,7 @@ class Vocabulary:
 def default_vocabulary(
     paddle_shape: tuple[int, int] = C.PADDLE_SHAPE, brick_shape: tuple[int, int] = C.BRICK_SHAPE
 ) -> Vocabulary:
-    names = ["empty", "wall", "floor", "ball"]
+    names = ["empty", "wall", "floor", "ball", "brick_pixel"]
     names += [f"paddle[{u},{v}]" for u in range(paddle_shape[0]) for v in range(paddle_shape[1])]
     names += [f"brick[{u},{v}]" for u in range(brick_shape[0]) for v in range(brick_shape[1])]
     names += list(C.PALETTE)
@@ -112,8 +115,9 @@ def entity_state_from_scratch(
     for brick in engine.live_bricks():
         for dv in range(brick.h):
             for du in range(brick.w):
+                part = voc.part("brick", du, dv)
                 canvas.mark(
-                    brick.x + du, brick.y + dv, voc.part("brick", du, dv), voc.color(brick.color)
+                    brick.x + du, brick.y + dv, voc["brick_pixel"], part, voc.color(brick.color)
                 )
     red = voc.color(C.PADDLE_COLOR)
     for dv in range(engine.paddle_h):
@@ -233,6 +237,7 @@ class EntityTracker:
             rows = h - 1 - (brick.y + self._brick_dv)
             cols = brick.x + self._brick_du
             base[self._brick_parts, rows, cols] = True
+            base[voc["brick_pixel"], rows, cols] = True
             base[voc.color(brick.color), rows, cols] = True
             empty[rows, cols] = False
         self._base_key, self._base_state = key, base

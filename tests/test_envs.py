@@ -234,6 +234,8 @@ def test_entity_state_invariants_and_incremental_equals_scratch(env_id):
         objects = state[[voc["wall"], voc["floor"], voc["ball"], *parts]].any(axis=0)
         assert np.array_equal(empty, ~objects)
         assert (state[parts].sum(axis=0) <= 2).all()  # a part label per object pixel (ball aside)
+        brick_parts = [i for n, i in voc.index.items() if n.startswith("brick[")]
+        assert np.array_equal(state[voc["brick_pixel"]], state[brick_parts].any(axis=0))
         on_screen = {(b.x, b.y) for b in engine.balls if 0 <= b.y < engine.height}
         assert state[voc["ball"]].sum() == len(on_screen)  # balls may share a pixel
         _, _, term, _, info = env.step(track_policy(engine, rng))

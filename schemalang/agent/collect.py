@@ -17,12 +17,17 @@ OUTSIDE = ("wall",)
 # a 9 x 9 square plus the target's row out to 24 cells: a 23-px paddle's far end sees the wall;
 # a brick part sees 19 x 11, so that every part of an 8 x 4 brick sees a ball touching it
 DEFAULT_WINDOW = Window(4, 24, 0, wide_x=9, wide_y=5)
-OBJECT_PARTS = "brick["  # the attributes of targets that get the wide window
+OBJECT = "brick"  # the object whose attributes get the wide window: it vanishes whole
+
+
+def is_object_attribute(key: str) -> bool:
+    """Whether ``key`` is the object's category (``brick_pixel``) or one of its parts."""
+    return key == OBJECT + "_pixel" or key.startswith(OBJECT + "[")
 
 
 def object_parts(vocabulary) -> np.ndarray:
-    """bool per attribute: a part of an object that vanishes whole (a brick part)."""
-    return np.array([key.startswith(OBJECT_PARTS) for key in vocabulary], dtype=bool)
+    """bool per attribute: a brick pixel or part (see :func:`is_object_attribute`)."""
+    return np.array([is_object_attribute(key) for key in vocabulary], dtype=bool)
 
 
 def new_row_store(vocabulary, window: Window = DEFAULT_WINDOW) -> RowStore:
@@ -97,7 +102,7 @@ def transitions(
 
 def _drawn_attributes(names) -> np.ndarray:
     """Attributes a random draw can switch on: a respawned ball, a respawned target's bricks."""
-    return np.array([i for i, n in enumerate(names) if n == "ball" or n.startswith("brick[")])
+    return np.array([i for i, n in enumerate(names) if n == "ball" or is_object_attribute(n)])
 
 
 def vocabulary_of(env_name: str) -> list[str]:
