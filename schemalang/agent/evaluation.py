@@ -226,7 +226,8 @@ def markdown_table(results: Results) -> str:
         )
     lines = [
         training + f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
-        f"horizon {p['horizon']}.",
+        f"horizon {p['horizon']}, {p['decision_budget']:g} nominal second(s) of work per "
+        "decision.",
         "",
         "| variant | schemalang (mean ± std over seeds) | paper (Schema Networks) | random | "
         "oracle planner |",
