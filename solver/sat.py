@@ -1,4 +1,5 @@
-"""A CDCL solver from python-sat, with a wall-clock budget on every call.
+"""A CDCL solver from python-sat, with a budget on every call: wall-clock seconds, or a number
+of propagations (the work budgets of :mod:`solver.work`).
 
 Only solvers that honour assumptions and can be interrupted are offered: Kissat silently ignores
 assumptions in python-sat, and Lingeling cannot be interrupted (research/solvers.md §2).
@@ -21,13 +22,9 @@ _REFUSED = {"kissat404": "ignores assumptions", "lingeling": "cannot be interrup
 _REFUSED |= {"ergo": "is not a CDCL solver with assumptions"}
 
 
-# how a work budget reaches each solver: propagations where it counts them (the rest)
-_CONFLICTS_ONLY = {"cadical103", "cadical153", "cadical195", "cadical300"}
-_TIME_ONLY = {
-    "maplecm",
-    "maplesat",
-    "cryptosat",
-}  # honour neither limit: the budget's equivalent in time
+# How a work budget reaches a solver: as a propagation limit, except for these families.
+_CONFLICTS_ONLY = {"cadical103", "cadical153", "cadical195", "cadical300"}  # conflicts only
+_TIME_ONLY = {"maplecm", "maplesat", "cryptosat"}  # neither: the equivalent in wall-clock time
 
 SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
 SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
