@@ -469,16 +469,17 @@ class Problem:
 
     def _with_slack(self, assumptions: list[int], t: int, deadline: _Deadline) -> None:
         """Prefer a plan that is done early: the penalty at ``t`` still avoided with the
-        first action (no-op) in the last steps before it. Executed on a world that slips now
-        and then (the paddle moves 1 px instead of 2 on 10% of moves), a plan that gets there
-        just in time fails; one with slack absorbs the slips. The model found last is kept."""
+        no-op in the last steps before it (in all of them when it is that near). Executed on a
+        world that slips now and then (the paddle moves 1 px instead of 2 on 10% of moves), a
+        plan that gets there just in time fails; one with slack absorbs the slips. And when
+        standing still avoids the penalty, moving is only a risk the model may not see (a
+        paddle moved onto a ball beside it lets the ball through). The model found last is
+        kept."""
         if "noop" not in self.network.actions:
             return
         noop = self.network.actions.index("noop")
-        for m in self.SLACK:
-            if m >= t:
-                continue
-            idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(t - m, t)])
+        for first in dict.fromkeys(max(0, t - m) for m in self.SLACK):  # distinct, in order
+            idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(first, t)])
             if self.sat.solve([*assumptions, *idle], **deadline.solver_limits()):
                 return
         self.sat.solve(assumptions, **deadline.solver_limits())  # back to a plan without slack

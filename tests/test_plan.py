@@ -354,3 +354,25 @@ def test_a_penalty_is_avoided_early_then_the_plan_idles():
     assert "right" in result.actions[:2] and set(result.actions[2:6]) == {"noop"}
     _, _, neg = rollout(network, state, result.actions)
     assert neg == []
+
+
+def test_a_penalty_that_standing_still_avoids_is_avoided_by_standing_still():
+    """A token rides a conveyor; stepping left as it reaches the end (step 8) drops it, a
+    penalty, and anything else is harmless. With the solver's phases primed towards moving
+    right at every step (as a big game's first model wanders), the plan still idles up to the
+    penalty: a move the model sees no use for is only a risk it may not see (a paddle moved
+    onto a ball lets it through)."""
+    program = (
+        "attribute a, wall\naction noop, left, right\nreward pain = -1\noutside wall\n"
+        "schema carried: a@(-1,0) -> a\nschema leaves: a -> not a\n"
+        "schema drops: a & wall@(1,0) & left -> reward pain\n"
+    )
+    network = compile_program(parse(program), ["a", "wall"])
+    state = np.zeros((2, 1, 8), dtype=bool)
+    state[0, 0, 0] = True
+    with Planner(network, horizon=10).problem(state) as problem:
+        problem._reach(10)
+        right = network.actions.index("right")
+        problem.sat.solve(problem._solver_ids([s.actions[right] for s in problem.unrolled.steps]))
+        result = problem.avoid_earliest_penalties()
+    assert result.penalties == () and result.actions[:8] == ("noop",) * 8
