@@ -17,6 +17,7 @@ from schemalang.agent.evaluation import Protocol, run_protocol
 from schemalang.agent.media import write_line_plot
 from schemalang.agent.observe import observe_env
 from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
+from schemalang.agent.play import play_episode
 from schemalang.cli import main
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
@@ -170,6 +171,26 @@ def test_play_cli_prints_scores_json_and_records_a_gif(tmp_path, capsys):
     assert main([*args, "--episodes", "2"]) == 0
     out = capsys.readouterr().out
     assert out.count("episode ") == 2 and "mean" in out
+
+
+def test_watching_an_episode_sees_every_step_and_changes_nothing():
+    network = schemalang.compile_program(schemalang.load(EXAMPLE), vocabulary_of("mini"))
+    seen = []
+
+    def watch(engine, reward):
+        seen.append((engine.record_events, engine.frame, reward))
+
+    options = {"max_frames": 60, "deterministic": True, "horizon": 20}
+    watched = play_episode(network, "mini", 4, watch=watch, **options)
+    plain = play_episode(network, "mini", 4, **options)
+    assert [frame for _, frame, _ in seen] == list(range(watched.frames + 1))
+    assert all(recording for recording, _, _ in seen)
+    assert sum(reward for _, _, reward in seen) == watched.score
+    assert (watched.score, watched.frames, watched.decisions) == (
+        plain.score,
+        plain.frames,
+        plain.decisions,
+    )
 
 
 def test_oracle_agent_plays_a_deterministic_copy():

@@ -10,6 +10,7 @@ import numpy as np
 
 from schemalang.agent.agent import PlanningAgent
 from schemalang.envs import make, resolve
+from schemalang.envs.engine import BreakoutEngine
 from schemalang.network import Network
 
 
@@ -43,8 +44,11 @@ def play_episode(
     decision_budget: float | None = 1.0,
     wall_clock: bool = False,
     on_frame: Callable[[np.ndarray], None] | None = None,
+    watch: Callable[[BreakoutEngine, float], None] | None = None,
 ) -> Episode:
-    """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame."""
+    """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame,
+    ``watch`` the engine (recording its events) and the reward, after the reset and after
+    every step."""
     variant = resolve(env_name)
     limit = max_frames if max_frames is not None else variant.max_episode_steps
     env = make(variant.short, entities=True, deterministic=deterministic, max_episode_steps=limit)
@@ -60,12 +64,17 @@ def play_episode(
     observation, info = env.reset(seed=seed)
     if on_frame:
         on_frame(observation)
+    if watch:
+        env.unwrapped.engine.record_events = True
+        watch(env.unwrapped.engine, 0.0)
     score, frames, done = 0.0, 0, False
     while not done:
         action = agent.act(info["entities"])
         observation, reward, terminated, truncated, info = env.step(action)
         if on_frame:
             on_frame(observation)
+        if watch:
+            watch(env.unwrapped.engine, float(reward))
         score += reward
         frames += 1
         done = terminated or truncated
