@@ -88,6 +88,14 @@ def unique(values: np.ndarray) -> np.ndarray:
     return ordered[keep]
 
 
+def in_sorted(values: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Whether each of ``values`` is in the sorted array ``members``."""
+    if not members.size:
+        return np.zeros(values.shape, dtype=bool)
+    at = np.minimum(np.searchsorted(members, values), members.size - 1)
+    return members[at] == values
+
+
 def extended_flat(state: np.ndarray) -> np.ndarray:
     """The state as one flat array with the two constant slots of :class:`Firings` after it."""
     return np.concatenate((state.reshape(-1), [True, False]))
@@ -172,15 +180,17 @@ class Firings:
         off = self._touched(changed[~turned_on])
         on = self._touched(changed[turned_on])
         if off.size:
-            on = on[~np.isin(on, off, assume_unique=True)]
-            keep = ~np.isin(self.keys, off, assume_unique=True)
-            self.keys, self.lits = self.keys[keep], self.lits[keep]
-        on = on[self._hold(on, flat)]
-        if on.size:
-            keys = np.concatenate((self.keys, on))
-            order = np.argsort(keys)
-            self.keys = keys[order]
-            self.lits = np.concatenate((self.lits, self.literals(on)))[order]
+            on = on[~in_sorted(on, off)]
+            keep = ~in_sorted(self.keys, off)
+            self.keys, self.lits = self.keys[keep], _select_rows(self.lits, keep)
+        on, on_lits = self._holding(on, flat)
+        if on.size:  # merge: ``on`` is sorted and disjoint from the firings (none held before)
+            slot = np.searchsorted(self.keys, on) + np.arange(on.size)
+            new = np.zeros(self.keys.size + on.size, dtype=bool)
+            new[slot] = True
+            keys = np.empty(new.size, dtype=self.keys.dtype)
+            keys[slot], keys[~new] = on, self.keys
+            self.keys, self.lits = keys, _interleave_rows(on_lits, new, self.lits)
 
     def _touched(self, entries: np.ndarray) -> np.ndarray:
         """Sorted keys of every on-screen grounding with a literal on one of ``entries``."""
@@ -192,14 +202,17 @@ class Firings:
         ok = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
         return unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
 
-    def _hold(self, keys: np.ndarray, flat: np.ndarray) -> np.ndarray:
-        """Whether each grounding's body holds in ``flat``, tested a literal column at a time
-        on the survivors only."""
+    PRE_TESTED = 2  # literal columns tested one at a time before the whole body is looked up
+
+    def _holding(self, keys: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The groundings of ``keys`` whose body holds in ``flat``, with their literals: the
+        rarest literals are tested first, a column at a time on the survivors only, and the
+        few left have their whole body looked up at once."""
         cells, width, n_attr = self.cells, self.width, self.n_attr
         schema, target = np.divmod(keys, cells)
         row0, col0 = target // width, target % width
         alive = np.arange(keys.size)
-        for j in range(self.test_attr.shape[1]):
+        for j in range(min(self.PRE_TESTED, self.test_attr.shape[1])):
             if not alive.size:
                 break
             s = schema[alive]
@@ -212,9 +225,37 @@ class Firings:
                 on_screen & real, attrs * cells + rows * width + cols, self.beyond[attrs]
             )
             alive = alive[flat[entry] | ~real]
-        held = np.zeros(keys.size, dtype=bool)
-        held[alive] = True
-        return held
+        survivors = keys[alive]
+        lits = self.literals(survivors)
+        held = flat[lits].all(axis=1)
+        return survivors[held], lits[held]
+
+
+def _row_view(matrix: np.ndarray) -> np.ndarray | None:
+    """A C-contiguous matrix as a 1-D array of opaque rows (None when rows are empty): moving
+    whole rows then moves one element per row, several times faster than on the 2-D array."""
+    if not matrix.shape[1]:
+        return None
+    return matrix.view(np.dtype((np.void, matrix.dtype.itemsize * matrix.shape[1]))).ravel()
+
+
+def _select_rows(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``matrix[keep]`` for a boolean ``keep``."""
+    rows = _row_view(np.ascontiguousarray(matrix))
+    if rows is None:
+        return matrix[keep]
+    return rows[keep].view(matrix.dtype).reshape(-1, matrix.shape[1])
+
+
+def _interleave_rows(a: np.ndarray, at: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The rows of ``a`` where ``at`` is true and those of ``b`` elsewhere, each in order."""
+    out = np.empty((at.size, a.shape[1]), dtype=a.dtype)
+    rows = _row_view(out)
+    if rows is None:
+        return out
+    rows[at] = _row_view(np.ascontiguousarray(a))
+    rows[~at] = _row_view(np.ascontiguousarray(b))
+    return out
 
 
 def _expand(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -282,7 +323,7 @@ class Unrolled:
         self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))]
         self.steps: list[Step] = []
         self.top = 0  # the highest variable id in use
-        self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int64)  # entry -> index in layer
+        self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int32)  # entry -> index in layer
         self._next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same, next layer
         self._flags = _Flags(n_attr * cells)
         self._kept = 0
@@ -334,10 +375,10 @@ class Unrolled:
         var_of[layer.unknown] = np.arange(layer.unknown.size)
         schema_of, cell_of = np.divmod(firings.keys, cells)
         # a grounding is certain when its literals are all definitely true (and no action
-        # choice is involved); the may-state holds them all, so one firing serves both
-        lit_flat = firings.lits
-        lit_must = flat_must[lit_flat]
-        certain = lit_must.all(axis=1) & self._definite[schema_of]
+        # choice is involved); the may-state holds them all, so one firing serves both, and a
+        # literal is then either definitely true or an unknown entry (with a layer index)
+        lit_var = var_of[firings.lits]
+        certain = (lit_var < 0).all(axis=1) & self._definite[schema_of]
         g_schema, g_cell = schema_of[~certain], cell_of[~certain]
         c_schema, c_cell = schema_of[certain], cell_of[certain]
 
@@ -364,7 +405,7 @@ class Unrolled:
         next_unknown = candidates[now_may & ~now_must]
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
-        g_lits = np.where(lit_must[~certain], -1, var_of[lit_flat[~certain]]).astype(np.int32)
+        g_lits = lit_var[~certain]
         self._kept += g_schema.size
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size
