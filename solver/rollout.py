@@ -4,7 +4,7 @@ grounding every step; a frame changes in a few dozen entries)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from schemalang.solver.unroll import Firings, extended_flat, unique
@@ -33,12 +33,56 @@ class FiringsTracker:
         return self._firings.copy()
 
 
+class Trajectory(Sequence[np.ndarray]):
+    """States one step apart, kept as the first one and the entries each step changed: a
+    state is a megabyte, a step changes a few dozen entries, and a rollout's states are
+    mostly never looked at. Indexing builds a state (a fresh array); walking forward is cheap."""
+
+    def __init__(self, first: np.ndarray):
+        self._first = first
+        self._changes: list[tuple[np.ndarray, np.ndarray]] = []  # (flat entries, new values)
+        self._cursor: np.ndarray | None = None  # the flat state at index ``_cursor_at``
+        self._cursor_at = 0
+
+    def append_change(self, entries: np.ndarray, values: np.ndarray) -> None:
+        """Add the state that follows the last one, differing from it in ``entries``."""
+        self._changes.append((entries, values))
+
+    def __len__(self) -> int:
+        return 1 + len(self._changes)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(len(self)))]
+        if index < 0:
+            index += len(self)
+        if not 0 <= index < len(self):
+            raise IndexError("trajectory index out of range")
+        if index == 0:
+            return self._first.copy()
+        if self._cursor is None or index < self._cursor_at:
+            self._cursor, self._cursor_at = self._first.reshape(-1).copy(), 0
+        for entries, values in self._changes[self._cursor_at : index]:
+            self._cursor[entries] = values
+        self._cursor_at = index
+        return self._cursor.reshape(self._first.shape).copy()
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        return (self[i] for i in range(len(self)))
+
+    def head(self, n: int) -> Trajectory:
+        """The first ``n`` states."""
+        out = Trajectory(self._first)
+        out._changes = self._changes[: max(0, n - 1)]
+        return out
+
+
 def rollout(
     network: Network,
     state: np.ndarray,
     actions: Sequence[int | str],
     firings: Firings | None = None,
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
+) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
     updates) save evaluating every grounding of the first state."""
@@ -48,7 +92,7 @@ def rollout(
     flat = extended_flat(state)
     firings = firings if firings is not None else Firings(network, state)
     kind, head = network.head_kind, network.head_index
-    states, rewards = [state], []
+    states, rewards = Trajectory(state), []
     for action in actions:
         a = network.action_id(action)
         schema, cell = np.divmod(firings.keys, n_cells)
@@ -65,7 +109,7 @@ def rollout(
         changed = touched[flat[touched] != before]
         reward = np.zeros(len(network.rewards), dtype=bool)
         reward[head[schema[k == REWARD]]] = True
-        states.append(flat[:-2].reshape(shape).copy())
+        states.append_change(changed, flat[changed])
         rewards.append(reward)
         firings.update(changed, flat)
     return states, rewards

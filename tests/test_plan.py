@@ -106,6 +106,29 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
 
 @SETTINGS
 @given(problems(), st.data())
+def test_a_rollout_gives_the_same_states_in_any_order_of_access(case, data):
+    program, state, horizon = case
+    network = compile_program(program)
+    actions = data.draw(st.lists(st.sampled_from(ACTIONS), min_size=1, max_size=2 * horizon))
+    states, _ = incremental_rollout(network, state, actions)
+    expected = [state]
+    for action in actions:
+        expected.append(network.predict(expected[-1], action)[0])
+    assert len(states) == len(expected)
+    order = data.draw(st.permutations(range(len(expected))))
+    for i in order:  # backwards and forwards, each a fresh array the caller may change
+        got = states[i]
+        assert np.array_equal(got, expected[i]), f"state {i}"
+        got[...] = ~got
+    assert all(np.array_equal(a, b) for a, b in zip(states[1:], expected[1:], strict=True))
+    assert np.array_equal(states[-1], expected[-1])
+    n = data.draw(st.integers(1, len(expected)))
+    head = states.head(n)
+    assert len(head) == n and np.array_equal(head[n - 1], expected[n - 1])
+
+
+@SETTINGS
+@given(problems(), st.data())
 def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, data):
     program, state, _ = case
     network = compile_program(program)

@@ -18,7 +18,7 @@ import numpy as np
 
 from schemalang.network import Network
 from schemalang.solver.plan import Budget, Planner, Status
-from schemalang.solver.rollout import FiringsTracker
+from schemalang.solver.rollout import FiringsTracker, Trajectory
 from schemalang.solver.sat import DEFAULT_SOLVER
 from schemalang.solver.work import WorkBudget
 
@@ -67,7 +67,8 @@ class PlanningAgent:
     def reset(self) -> None:
         """Forget the plan (a new episode)."""
         self._plan: list[int] = []
-        self._imagined: list[np.ndarray] = []
+        self._imagined: Trajectory = Trajectory(np.zeros(0, dtype=bool))
+        self._imagined_at = 0  # the imagined state the next observation should equal
         self._goal_step: int | None = None  # actions until the planned reward
         self._penalties = 0  # penalties the plan takes (as imagined)
         self._replan_in: int | None = None  # frames until a scheduled look ahead
@@ -82,7 +83,7 @@ class PlanningAgent:
         if not self._plan:
             return 0
         action = self._plan.pop(0)
-        self._imagined.pop(0)
+        self._imagined_at += 1
         if self._replan_in is not None:
             self._replan_in -= 1
         if self._goal_step is not None:
@@ -94,7 +95,7 @@ class PlanningAgent:
     def _plan_still_holds(self, state: np.ndarray) -> bool:
         if not self._plan:
             return False
-        if np.array_equal(state, self._imagined[0]):
+        if np.array_equal(state, self._imagined[self._imagined_at]):
             return True
         # departed: does the rest of the plan still do as well from here?
         n = len(self._plan)
@@ -103,7 +104,7 @@ class PlanningAgent:
             return False
         if sum(bool(r[self.negative].any()) for r in rewards[:n]) > self._penalties:
             return False
-        self._imagined = states[:n]
+        self._imagined, self._imagined_at = states.head(n), 0
         if self._replan_in is not None:  # what comes after the plan may have come nearer
             self._replan_in = min(self._replan_in, self._until_in_sight(n, rewards))
         self.stats.kept_after_departure += 1
@@ -147,7 +148,7 @@ class PlanningAgent:
             halfway = max(1, int(len(plan) * self.LOOK_AGAIN))
             self._replan_in = min(halfway, self._until_in_sight(len(plan), rewards))
         self._plan = plan
-        self._imagined = states[: len(plan)]
+        self._imagined, self._imagined_at = states.head(len(plan)), 0
 
     def _budget(self, share: float) -> Budget:
         """A share of the decision budget, in work unless the agent plays by the clock."""
