@@ -136,6 +136,37 @@ def test_an_event_that_appears_mid_plan_brings_the_next_decision_forward():
     assert decided_at[:2] == [1, 4] and agent.stats.kept_after_departure == 1
 
 
+TWO_TOKENS = """attribute a, b, wall
+action noop, catch
+reward pain = -1
+outside wall
+schema carried_a: a@(-1,0) -> a
+schema carried_b: b@(-1,0) -> b
+schema leaves_a: a -> not a
+schema leaves_b: b -> not b
+schema b_falls: b & wall@(1,0) -> reward pain
+schema a_falls: a & wall@(1,0) & noop -> reward pain
+"""
+
+
+def test_a_penalty_already_taken_does_not_excuse_a_new_one():
+    """Token b falls at frame 3 whatever the agent does; the plan takes that penalty. Token a
+    appears at the edge at frame 4, like a ball respawned after a loss: a plan that took one
+    penalty and now takes another has got worse, so the agent decides again and catches a."""
+    network = schemalang.compile_program(schemalang.parse(TWO_TOKENS), ["a", "b", "wall"])
+    state = np.zeros((3, 1, 8), dtype=bool)
+    state[1, 0, 5] = True
+    agent = PlanningAgent(network, horizon=8, decision_budget=None)
+    penalties = []
+    for frame in range(1, 7):
+        if frame == 4:
+            state[0, 0, 7] = True
+        state, rewards = network.predict(state, agent.act(state))
+        if rewards.any():
+            penalties.append(frame)
+    assert penalties == [3]
+
+
 def test_a_seed_plays_the_same_game_however_busy_the_machine(monkeypatch):
     """Decision budgets count work, not time: with budgets small enough to cut decisions
     short, a run whose forward pass is slowed down (a loaded machine) acts exactly alike."""

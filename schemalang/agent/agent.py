@@ -70,7 +70,7 @@ class PlanningAgent:
         self._imagined: Trajectory = Trajectory(np.zeros(0, dtype=bool))
         self._imagined_at = 0  # the imagined state the next observation should equal
         self._goal_step: int | None = None  # actions until the planned reward
-        self._penalties = 0  # penalties the plan takes (as imagined)
+        self._penalty_ahead: list[bool] = []  # per step left in the plan: a penalty imagined
         self._replan_in: int | None = None  # frames until a scheduled look ahead
 
     # ------------------------------------------------------------------ acting
@@ -83,6 +83,7 @@ class PlanningAgent:
         if not self._plan:
             return 0
         action = self._plan.pop(0)
+        self._penalty_ahead.pop(0)
         self._imagined_at += 1
         if self._replan_in is not None:
             self._replan_in -= 1
@@ -102,8 +103,10 @@ class PlanningAgent:
         states, rewards = self._imagine(state, self._plan)
         if self._goal_step is not None and not rewards[self._goal_step - 1][self.positive].any():
             return False
-        if sum(bool(r[self.negative].any()) for r in rewards[:n]) > self._penalties:
+        penalty_ahead = [bool(r[self.negative].any()) for r in rewards[:n]]
+        if sum(penalty_ahead) > sum(self._penalty_ahead):  # the ones taken already don't count
             return False
+        self._penalty_ahead = penalty_ahead
         self._imagined, self._imagined_at = states.head(n), 0
         if self._replan_in is not None:  # what comes after the plan may have come nearer
             self._replan_in = min(self._replan_in, self._until_in_sight(n, rewards))
@@ -139,7 +142,7 @@ class PlanningAgent:
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan = [0] * self.WAIT_AFTER_TIMEOUT
         states, rewards = self._imagine(state, plan)
-        self._penalties = sum(bool(r[self.negative].any()) for r in rewards[: len(plan)])
+        self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
         self._replan_in = None
         if self._goal_step is None and result.actions:
             # No reward in sight: look again halfway, for one may have come into the horizon,
