@@ -133,6 +133,8 @@ class Firings:
         self.occ_schema = k[order]
         self.occ_drow = network.lit_drow[k, j][order]
         self.occ_dcol = network.lit_dcol[k, j][order]
+        # the key of the grounding that has the occurrence on cell c is occ_key + c
+        self.occ_key = self.occ_schema * self.cells - self.occ_drow * width - self.occ_dcol
         self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
@@ -177,12 +179,13 @@ class Firings:
         if not changed.size:
             return
         turned_on = flat[changed]
-        off = self._touched(changed[~turned_on])
-        on = self._touched(changed[turned_on])
+        off = unique(self._touched(changed[~turned_on]))
         if off.size:
-            on = on[~in_sorted(on, off)]
             keep = ~in_sorted(self.keys, off)
             self.keys, self.lits = self.keys[keep], _select_rows(self.lits, keep)
+        # most groundings next to an entry that turned on fail on their rarest literal: test
+        # that on all of them, and sort only the survivors
+        on = unique(self._pretested(self._touched(changed[turned_on]), flat))
         on, on_lits = self._holding(on, flat)
         if on.size:  # merge: ``on`` is sorted and disjoint from the firings (none held before)
             slot = np.searchsorted(self.keys, on) + np.arange(on.size)
@@ -193,21 +196,22 @@ class Firings:
             self.keys, self.lits = keys, _interleave_rows(on_lits, new, self.lits)
 
     def _touched(self, entries: np.ndarray) -> np.ndarray:
-        """Sorted keys of every on-screen grounding with a literal on one of ``entries``."""
-        cells, width = self.cells, self.width
-        attr, cell = np.divmod(entries, cells)
+        """Keys of every on-screen grounding with a literal on one of ``entries`` (repeated
+        for each such literal, in no order)."""
+        attr, cell = np.divmod(entries.astype(np.int64), self.cells)
         owner, occ = _expand(self.occ_ptr, attr)
-        rows = cell[owner] // width - self.occ_drow[occ]
-        cols = cell[owner] % width - self.occ_dcol[occ]
-        ok = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
-        return unique(self.occ_schema[occ[ok]] * cells + rows[ok] * width + cols[ok])
+        rows = (cell // self.width)[owner] - self.occ_drow[occ]
+        cols = (cell % self.width)[owner] - self.occ_dcol[occ]
+        # one unsigned comparison per axis: a negative index wraps around to a huge one
+        rows, cols = rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
+        ok = (rows.view(np.uint64) < self.height) & (cols.view(np.uint64) < self.width)
+        return (self.occ_key[occ] + cell[owner])[ok]
 
     PRE_TESTED = 2  # literal columns tested one at a time before the whole body is looked up
 
-    def _holding(self, keys: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The groundings of ``keys`` whose body holds in ``flat``, with their literals: the
-        rarest literals are tested first, a column at a time on the survivors only, and the
-        few left have their whole body looked up at once."""
+    def _pretested(self, keys: np.ndarray, flat: np.ndarray) -> np.ndarray:
+        """Those of ``keys`` whose rarest literals hold in ``flat``, tested a column at a
+        time on the survivors only."""
         cells, width, n_attr = self.cells, self.width, self.n_attr
         schema, target = np.divmod(keys, cells)
         row0, col0 = target // width, target % width
@@ -225,10 +229,13 @@ class Firings:
                 on_screen & real, attrs * cells + rows * width + cols, self.beyond[attrs]
             )
             alive = alive[flat[entry] | ~real]
-        survivors = keys[alive]
-        lits = self.literals(survivors)
+        return keys[alive]
+
+    def _holding(self, keys: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The groundings of ``keys`` whose whole body holds in ``flat``, with their literals."""
+        lits = self.literals(keys)
         held = flat[lits].all(axis=1)
-        return survivors[held], lits[held]
+        return keys[held], lits[held]
 
 
 def _row_view(matrix: np.ndarray) -> np.ndarray | None:
