@@ -465,24 +465,34 @@ class Problem:
             )
         )
 
-    SLACK = (8, 4)  # idle steps tried before an avoided penalty, most first
-
     def _with_slack(self, assumptions: list[int], t: int, deadline: _Deadline) -> None:
-        """Prefer a plan that is done early: the penalty at ``t`` still avoided with the
-        no-op in the last steps before it (in all of them when it is that near). Executed on a
-        world that slips now and then (the paddle moves 1 px instead of 2 on 10% of moves), a
-        plan that gets there just in time fails; one with slack absorbs the slips. And when
-        standing still avoids the penalty, moving is only a risk the model may not see (a
-        paddle moved onto a ball beside it lets the ball through). The model found last is
-        kept."""
+        """Prefer the plan that is done soonest: the penalty at ``t`` still avoided with the
+        no-op from the earliest possible step up to ``t`` (binary search: a plan that idles
+        from step p idles from p + 1 too). Executed on a world that slips now and then (the
+        paddle moves 1 px instead of 2 on 10% of moves), a plan that gets there just in time
+        fails; one with slack absorbs the slips. And a move at the moment of contact is a risk
+        the model may not see (a paddle moved onto a ball lets it through); with a raised
+        paddle that moment comes long before the penalty, so idling only the last steps before
+        the penalty did not cover it. When standing still avoids the penalty, the plan stands
+        still. The solver is left holding a model of the best plan found."""
         if "noop" not in self.network.actions:
             return
         noop = self.network.actions.index("noop")
-        for first in dict.fromkeys(max(0, t - m) for m in self.SLACK):  # distinct, in order
-            idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(first, t)])
-            if self.sat.solve([*assumptions, *idle], **deadline.solver_limits()):
-                return
-        self.sat.solve(assumptions, **deadline.solver_limits())  # back to a plan without slack
+        idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(t)])
+        feasible, infeasible = t, -1  # idling from ``feasible`` on works (t: not idling at all)
+        held = t  # the idle start of the model the solver holds
+        while feasible - infeasible > 1:
+            first = (feasible + infeasible) // 2
+            answer = self.sat.solve([*assumptions, *idle[first:]], **deadline.solver_limits())
+            if answer is None:
+                held = -1
+                break
+            if answer:
+                feasible = held = first
+            else:
+                infeasible, held = first, -1
+        if held != feasible:  # the last call found no model: take the best one again
+            self.sat.solve([*assumptions, *idle[feasible:]], **deadline.solver_limits())
 
     def decide(self, timeout: Budget = None) -> PlanResult:
         """The paper's planning step: soonest positive reward, then fewest penalties keeping it;

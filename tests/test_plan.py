@@ -360,10 +360,12 @@ def test_the_unrolling_leaves_the_solver_its_share_of_the_budget():
     assert result.status is Status.TIMEOUT  # nothing proven for the horizon asked
 
 
-def test_a_penalty_is_avoided_early_then_the_plan_idles():
-    # b ticks right one cell a step and reaches the wall cell at t=5; there, "a & b" is a
-    # penalty at t=6 unless a `right` (any of steps 0..4) has cleared a. A plan with slack
-    # clears it early and does nothing in the four steps before the penalty would have come.
+def test_a_penalty_is_avoided_as_soon_as_possible_then_the_plan_idles():
+    """b ticks right one cell a step and reaches the wall cell at t=5; there, "a & b" is a
+    penalty at t=6 unless a `right` (any of steps 0..4) has cleared a. The plan clears it at
+    once and does nothing after, up to the penalty that would have come: even with the
+    solver's phases primed towards moving right at every step (a big game's first model
+    wanders), and even though a `right` as late as step 4 would do."""
     program = parse(
         DECLS + "schema tick: b@(-1,0) -> b\nschema untick: b -> not b\n"
         "schema clear: a & right -> not a\nschema hit: a & b -> reward pain\n"
@@ -372,9 +374,13 @@ def test_a_penalty_is_avoided_early_then_the_plan_idles():
     state[1, 0, 0] = True  # b
     state[0, 0, 5] = state[2, 0, 5] = True  # a and the wall at the far end
     network = compile_program(program)
-    result = Planner(network, horizon=8).decide(state)
+    with Planner(network, horizon=8).problem(state) as problem:
+        problem._reach(8)
+        right = network.actions.index("right")
+        problem.sat.solve(problem._solver_ids([s.actions[right] for s in problem.unrolled.steps]))
+        result = problem.decide()
     assert result.penalties == ()
-    assert "right" in result.actions[:2] and set(result.actions[2:6]) == {"noop"}
+    assert result.actions[0] == "right" and set(result.actions[1:6]) == {"noop"}
     _, _, neg = rollout(network, state, result.actions)
     assert neg == []
 
