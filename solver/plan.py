@@ -447,7 +447,7 @@ class Problem:
             if answer is None:
                 complete = False
             if answer:
-                self._with_slack([*kept, -p], t, deadline)
+                self._with_slack(kept, p, t, deadline)
             if answer is not False:
                 span = t if answer else t - 1
                 break
@@ -465,34 +465,65 @@ class Problem:
             )
         )
 
-    def _with_slack(self, assumptions: list[int], t: int, deadline: _Deadline) -> None:
-        """Prefer the plan that is done soonest: the penalty at ``t`` still avoided with the
-        no-op from the earliest possible step up to ``t`` (binary search: a plan that idles
-        from step p idles from p + 1 too). Executed on a world that slips now and then (the
-        paddle moves 1 px instead of 2 on 10% of moves), a plan that gets there just in time
-        fails; one with slack absorbs the slips. And a move at the moment of contact is a risk
-        the model may not see (a paddle moved onto a ball lets it through); with a raised
-        paddle that moment comes long before the penalty, so idling only the last steps before
-        the penalty did not cover it. When standing still avoids the penalty, the plan stands
-        still. The solver is left holding a model of the best plan found."""
+    SLACK = (8, 4)  # idle steps tried before a penalty decided at its own step, most first
+
+    def _with_slack(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> None:
+        """Prefer a plan that is done early, so that it survives a world that slips now and
+        then (the paddle moves 1 px instead of 2 on 10% of moves): one that gets there just in
+        time fails, one with slack absorbs the slips. Where the ``penalty`` at ``t`` is decided
+        at its own step (a ball caught by a paddle on the floor), the plan idles the 8, else 4,
+        steps before it (all of them when it is that near). Where it is decided well before
+        (the ball meets a raised paddle some 20 steps before the floor), those steps come
+        after the moment that matters, and a move at that moment is a risk the model may not
+        see (a paddle moved onto a ball lets it through): the plan is then done as soon as it
+        can be and idles from there to the penalty. The solver is left holding a model of the
+        plan chosen."""
         if "noop" not in self.network.actions:
             return
+        avoided = [*kept, -penalty]
+        steps = self.unrolled.steps[:t]
         noop = self.network.actions.index("noop")
-        idle = self._solver_ids([self.unrolled.steps[s].actions[noop] for s in range(t)])
-        feasible, infeasible = t, -1  # idling from ``feasible`` on works (t: not idling at all)
-        held = t  # the idle start of the model the solver holds
+        idle = self._solver_ids([s.actions[noop] for s in steps])
+        if t - self._decisive_step(kept, penalty, t, deadline) <= max(self.SLACK):
+            starts = [max(0, t - m) for m in self.SLACK]
+        else:
+            starts = [self._earliest_idle_start(avoided, idle, t, deadline)]
+        for first in dict.fromkeys(starts):  # distinct, in order
+            if self.sat.solve([*avoided, *idle[first:]], **deadline.solver_limits()):
+                return
+        self.sat.solve(avoided, **deadline.solver_limits())  # back to a plan without slack
+
+    def _decisive_step(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> int:
+        """The fewest first actions of the plan in hand after which no continuation takes the
+        ``penalty`` at ``t`` (binary search: what q actions settle, q + 1 settle too)."""
+        true = self.sat.true_set()
+        chosen = [
+            [v for v in self._solver_ids(s.actions) if v in true][:1]
+            for s in self.unrolled.steps[:t]
+        ]
+        settled, open_ = t, 0
+        while settled - open_ > 1:
+            q = (settled + open_) // 2
+            prefix = [v for lits in chosen[:q] for v in lits]
+            answer = self.sat.solve([*kept, *prefix, penalty], **deadline.solver_limits())
+            if answer is None:
+                return t  # out of time: take the penalty's own step
+            settled, open_ = (q, open_) if not answer else (settled, q)
+        return settled
+
+    def _earliest_idle_start(
+        self, avoided: list[int], idle: list[int], t: int, deadline: _Deadline
+    ) -> int:
+        """The earliest step from which idling up to ``t`` still keeps ``avoided`` (binary
+        search: a plan that idles from p idles from p + 1 too)."""
+        feasible, infeasible = t, -1
         while feasible - infeasible > 1:
             first = (feasible + infeasible) // 2
-            answer = self.sat.solve([*assumptions, *idle[first:]], **deadline.solver_limits())
+            answer = self.sat.solve([*avoided, *idle[first:]], **deadline.solver_limits())
             if answer is None:
-                held = -1
                 break
-            if answer:
-                feasible = held = first
-            else:
-                infeasible, held = first, -1
-        if held != feasible:  # the last call found no model: take the best one again
-            self.sat.solve([*assumptions, *idle[feasible:]], **deadline.solver_limits())
+            feasible, infeasible = (first, infeasible) if answer else (feasible, first)
+        return feasible
 
     def decide(self, timeout: Budget = None) -> PlanResult:
         """The paper's planning step: soonest positive reward, then fewest penalties keeping it;

@@ -360,12 +360,10 @@ def test_the_unrolling_leaves_the_solver_its_share_of_the_budget():
     assert result.status is Status.TIMEOUT  # nothing proven for the horizon asked
 
 
-def test_a_penalty_is_avoided_as_soon_as_possible_then_the_plan_idles():
-    """b ticks right one cell a step and reaches the wall cell at t=5; there, "a & b" is a
-    penalty at t=6 unless a `right` (any of steps 0..4) has cleared a. The plan clears it at
-    once and does nothing after, up to the penalty that would have come: even with the
-    solver's phases primed towards moving right at every step (a big game's first model
-    wanders), and even though a `right` as late as step 4 would do."""
+def test_a_penalty_is_avoided_early_then_the_plan_idles():
+    # b ticks right one cell a step and reaches the wall cell at t=5; there, "a & b" is a
+    # penalty at t=6 unless a `right` (any of steps 0..4) has cleared a. A plan with slack
+    # clears it early and does nothing in the four steps before the penalty would have come.
     program = parse(
         DECLS + "schema tick: b@(-1,0) -> b\nschema untick: b -> not b\n"
         "schema clear: a & right -> not a\nschema hit: a & b -> reward pain\n"
@@ -374,13 +372,46 @@ def test_a_penalty_is_avoided_as_soon_as_possible_then_the_plan_idles():
     state[1, 0, 0] = True  # b
     state[0, 0, 5] = state[2, 0, 5] = True  # a and the wall at the far end
     network = compile_program(program)
-    with Planner(network, horizon=8).problem(state) as problem:
-        problem._reach(8)
+    result = Planner(network, horizon=8).decide(state)
+    assert result.penalties == ()
+    assert "right" in result.actions[:2] and set(result.actions[2:6]) == {"noop"}
+    _, _, neg = rollout(network, state, result.actions)
+    assert neg == []
+
+
+PASS_THROUGH = """attribute a, b, m, spot, wall
+action noop, left, right
+reward pain = -1
+outside wall
+schema ticks: b@(-1,0) -> b
+schema unticks: b -> not b
+schema moves: m@(-1,0) -> m
+schema unmoves: m -> not m
+schema clear: a & right -> not a
+schema restore: spot & left -> a
+schema marks: b & a -> m
+schema falls: m & wall@(1,0) -> reward pain
+"""
+
+
+def test_a_penalty_decided_long_before_it_comes_is_avoided_at_once():
+    """b rides right and passes a's spot at step 10; if a is there then, a mark rides on and
+    falls off the far end at step 25, a penalty. `right` clears a, `left` restores it, so
+    what happens at step 10 decides, long before the penalty (a ball meeting a raised
+    paddle). With the solver's phases primed towards moving right at every step, the plan
+    clears a at once and idles from then on, where idling only the 8 steps before the
+    penalty let it move right up to the decisive moment and beyond."""
+    network = compile_program(parse(PASS_THROUGH), ["a", "b", "m", "spot", "wall"])
+    state = np.zeros((5, 1, 24), dtype=bool)
+    state[1, 0, 0] = True  # b
+    state[0, 0, 10] = state[3, 0, 10] = True  # a on its spot
+    with Planner(network, horizon=30).problem(state) as problem:
+        problem._reach(30)
         right = network.actions.index("right")
         problem.sat.solve(problem._solver_ids([s.actions[right] for s in problem.unrolled.steps]))
         result = problem.decide()
-    assert result.penalties == ()
-    assert result.actions[0] == "right" and set(result.actions[1:6]) == {"noop"}
+    assert result.penalties == () and result.considered == 25
+    assert result.actions[0] == "right" and set(result.actions[1:25]) == {"noop"}
     _, _, neg = rollout(network, state, result.actions)
     assert neg == []
 
