@@ -18,7 +18,6 @@ explained once any of its rows is).
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,6 +137,25 @@ def _rectangle(rx: int, ry: int) -> list[tuple[int, int]]:
     return list(zip(drow.ravel().tolist(), dcol.ravel().tolist(), strict=True))
 
 
+# Two independent 64-bit linear hashes of a row's uint16 entries (random multipliers from a fixed
+# seed). Rows x != y collide in one only if sum((x - y) * m) = 0 mod 2**64, which for entries
+# below 2**16 has probability at most 2**-49, so a 128-bit digest collides with probability
+# ~2**-98 per pair: about 1e-16 at 5 million rows. (Numbers, not bytes, so a frame's few hundred
+# new rows are hashed in one matrix product instead of one call each.)
+_DIGEST_WIDTH = 1024  # entries per row at most (a 9 x 9 window and 24-cell arms use 240)
+_MULTIPLIERS = np.random.default_rng(20170806).integers(
+    0, np.iinfo(np.uint64).max, size=(_DIGEST_WIDTH, 2), dtype=np.uint64, endpoint=True
+)
+
+
+def _digests(keys: np.ndarray) -> np.ndarray:
+    """uint64 (len(keys), 2): a 128-bit digest of each row of a uint16 matrix."""
+    if keys.shape[1] > _DIGEST_WIDTH:
+        raise ValueError(f"rows of more than {_DIGEST_WIDTH} entries")
+    with np.errstate(over="ignore"):
+        return keys.astype(np.uint64) @ _MULTIPLIERS[: keys.shape[1]]
+
+
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
     return window.offsets()
 
@@ -167,8 +185,11 @@ class RowStore:
         self.wide_attributes = attribute_mask(wide_attributes, n_attributes)
         self._wide_types = np.zeros(0, dtype=bool)  # per cell type, grown with the table
         self._row_ids: dict[bytes, int] = {}
-        self._windows: list[np.ndarray] = []
-        self._actions: list[int] = []
+        self._n_rows = 0
+        self._windows: list[np.ndarray] = []  # blocks of new rows, one per transition
+        self._actions: list[np.ndarray] = []
+        self._padded: np.ndarray | None = None  # the type grid inside a border of OUTSIDE_TYPE
+        self._flat_offsets = np.zeros(0, dtype=np.int64)
         # outcomes as keys row * TYPE_SPACE + next type: recent ones raw, older ones merged
         self._recent: list[np.ndarray] = []
         self._keys = np.zeros(0, dtype=np.int64)
@@ -283,49 +304,60 @@ class RowStore:
         return self.types.ids(state.reshape(n, -1).T).reshape(h, w)
 
     def _rows(self, grid: np.ndarray, cells: np.ndarray, action: int) -> np.ndarray:
-        w = grid.shape[1]
-        r0 = self.window.reach
-        padded = np.pad(grid, r0, constant_values=OUTSIDE_TYPE)
-        rows, cols = np.divmod(cells, w)
-        windows = padded[rows[:, None] + r0 + self.drow[None], cols[:, None] + r0 + self.dcol[None]]
-        if self.narrow_size < self.window_size:
-            narrow = ~self._is_wide(grid.ravel()[cells])
-            windows[np.ix_(narrow, np.arange(self.narrow_size, self.window_size))] = UNSEEN_TYPE
+        """Row ids of the windows around ``cells`` under ``action``; new rows are stored."""
+        windows = self._windows_at(grid, cells)
         keys = np.concatenate([windows, np.full((len(cells), 1), action, np.uint16)], axis=1)
-        keys = np.ascontiguousarray(keys)
         view = keys.view(np.dtype((np.void, keys.shape[1] * keys.itemsize))).ravel()
-        unique, first, inverse = np.unique(view, return_index=True, return_inverse=True)
-        ids = np.empty(len(unique), dtype=np.int64)
-        for i, key in enumerate(unique):
-            # a 128-bit digest stands for the row (a collision is ~1e-26 likely at 1e6 rows):
-            # it keeps the index at a fraction of the rows' size
-            raw = hashlib.blake2b(key.tobytes(), digest_size=16).digest()
-            row = self._row_ids.get(raw)
-            if row is None:
-                row = len(self._windows)
-                self._row_ids[raw] = row
-                # a copy: a view would keep this frame's whole window matrix alive
-                self._windows.append(windows[first[i]].copy())
-                self._actions.append(action)
-            ids[i] = row
+        _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
+        # a 128-bit digest stands for the row (see _digests): it keeps the index at a fraction
+        # of the rows' size
+        raw = _digests(keys[first]).tobytes()
+        digests = [raw[i : i + 16] for i in range(0, len(raw), 16)]
+        known = self._row_ids.get
+        ids = np.array([known(d, -1) for d in digests], dtype=np.int64)
+        new = np.flatnonzero(ids < 0)
+        if len(new):
+            ids[new] = np.arange(self._n_rows, self._n_rows + len(new))
+            self._n_rows += len(new)
+            self._row_ids.update(zip([digests[i] for i in new], ids[new].tolist(), strict=True))
+            self._windows.append(windows[first[new]])  # a copy of the new rows only
+            self._actions.append(np.full(len(new), action, dtype=np.int64))
         return ids[inverse.ravel()]
 
+    def _windows_at(self, grid: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """uint16 (len(cells), window size): the cell types around each cell (narrow targets
+        read UNSEEN_TYPE beyond their narrow window)."""
+        h, w = grid.shape
+        r0 = self.window.reach
+        if self._padded is None or self._padded.shape != (h + 2 * r0, w + 2 * r0):
+            self._padded = np.full((h + 2 * r0, w + 2 * r0), OUTSIDE_TYPE, dtype=grid.dtype)
+            self._flat_offsets = self.drow * (w + 2 * r0) + self.dcol
+        self._padded[r0 : r0 + h, r0 : r0 + w] = grid
+        padded, offsets = self._padded.ravel(), self._flat_offsets
+        rows, cols = np.divmod(cells, w)
+        base = (rows + r0) * (w + 2 * r0) + cols + r0
+        n = self.narrow_size
+        if n == self.window_size:
+            return padded.take(base[:, None] + offsets)
+        windows = np.full((len(cells), self.window_size), UNSEEN_TYPE, dtype=np.uint16)
+        windows[:, :n] = padded.take(base[:, None] + offsets[:n])
+        wide = np.flatnonzero(self._is_wide(grid.ravel()[cells]))
+        windows[wide, n:] = padded.take(base[wide, None] + offsets[n:])
+        return windows
+
     # ------------------------------------------------------------------ results
-    def _window_matrix(self, chunk: int = 65536) -> np.ndarray:
-        """The rows' windows, column-major as the learner reads them, filled a chunk at a time
-        (a row-major matrix and its transposed copy would need twice the memory at the peak)."""
-        out = np.empty((len(self._windows), self.window_size), dtype=np.uint16, order="F")
-        for start in range(0, len(self._windows), chunk):
-            block = self._windows[start : start + chunk]
-            out[start : start + len(block)] = np.stack(block) if block else 0
-        return out
+    def _window_matrix(self) -> np.ndarray:
+        """The rows' windows, one row each, in order of their ids."""
+        if not self._windows:
+            return np.zeros((0, self.window_size), dtype=np.uint16)
+        return np.concatenate(self._windows)
 
     def dataset(self) -> Dataset:
         self._merge()
         rows_of, types_of = np.divmod(self._keys, TYPE_SPACE)
         return Dataset(
             windows=self._window_matrix(),
-            actions=np.array(self._actions, dtype=np.int64),
+            actions=np.concatenate(self._actions) if self._actions else np.zeros(0, np.int64),
             outcome_row=rows_of,
             outcome_type=types_of,
             outcome_count=self._counts.copy(),
