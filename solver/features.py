@@ -20,8 +20,10 @@ class WindowFeatures:
         type_attrs: np.ndarray,
         n_actions: int,
     ):
-        # column-major: the learner reads a few window cells of many rows at a time
-        self.windows = np.asfortranarray(windows)
+        # row-major: the learner reads hundreds of features (a seed's) of a few thousand rows at
+        # a time, and a row's window cells are then next to each other in memory (measured: 3-5x
+        # faster than column-major; only ``rows_with``, one cell of many rows, prefers columns)
+        self.windows = np.ascontiguousarray(windows)
         self.actions = actions
         self.type_attrs = type_attrs
         self.n_rows, self.window_size = windows.shape
@@ -48,11 +50,14 @@ class WindowFeatures:
         """bool (len(rows), len(features))."""
         rows = np.asarray(rows, dtype=np.int64)
         features = np.asarray(features, dtype=np.int64)
-        out = np.zeros((len(rows), len(features)), dtype=bool)
         action = self.is_action(features)
-        if (~action).any():
-            k, a = self.split(features[~action])
-            out[:, ~action] = self.type_attrs[self.windows[np.ix_(rows, k)], a]
+        k, a = self.split(np.where(action, 0, features))
+        types = self.windows.ravel().take(rows[:, None] * self.window_size + k)
+        # one flat lookup in a (feature, type) table: fancy 2-D indexing is several times slower
+        table = np.ascontiguousarray(self.type_attrs[:, a].T).ravel()
+        at = types.astype(np.intp)
+        at += np.arange(len(features)) * len(self.type_attrs)
+        out = table.take(at)
         if action.any():
             out[:, action] = self.actions[rows][:, None] == (
                 features[action] - self.n_cell_features
