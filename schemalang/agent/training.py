@@ -28,7 +28,7 @@ from schemalang.agent.collect import (
     vocabulary_of,
 )
 from schemalang.errors import InputError
-from schemalang.fileio import atomic_write_bytes, atomic_write_text
+from schemalang.fileio import atomic_write_bytes, atomic_write_text, npz_bytes
 from schemalang.parser import parse
 from schemalang.printer import dumps, schema_lines
 from schemalang.solver.learn import LearnConfig, Learner, program_header
@@ -57,12 +57,8 @@ def checkpoint_dir(output: Path) -> Path:
 
 
 def _save_dataset(ds: Dataset, path: Path) -> None:
-    import io
-
     lengths = np.array([len(b) for b in ds.bags], dtype=np.int64)
-    buffer = io.BytesIO()
-    np.savez_compressed(
-        buffer,
+    arrays = dict(
         windows=ds.windows,
         actions=ds.actions,
         outcome_row=ds.outcome_row,
@@ -76,7 +72,7 @@ def _save_dataset(ds: Dataset, path: Path) -> None:
         step_rewards=ds.step_rewards,
         counts=np.array([ds.transitions, ds.occurrences, ds.excluded_steps]),
     )
-    atomic_write_bytes(path, buffer.getvalue())
+    atomic_write_bytes(path, npz_bytes(arrays))
 
 
 def _window_fields(w: Window) -> list[int]:
