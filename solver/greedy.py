@@ -116,6 +116,7 @@ def learn_conjunctions(
     all_rows = np.concatenate(bags) if bags else np.zeros(0, np.int64)
     all_owner = np.repeat(np.arange(len(bags)), lengths)
     all_weights = np.repeat(bag_weights / np.maximum(lengths, 1), lengths)
+    exact_sums = bool(np.all(all_weights == np.floor(all_weights)) and all_weights.sum() < 2.0**52)
     is_open = np.zeros(len(bags), dtype=bool)
     is_open[open_bags] = True
     negative_rows = np.flatnonzero(negative)
@@ -128,16 +129,17 @@ def learn_conjunctions(
         live = is_open[all_owner]
         rows, owner, weights = all_rows[live], all_owner[live], all_weights[live]
         body = None
+        positives = _Positives(rows, weights, owner, bag_weights, min_support, exact_sums)
         seeds = bags[first]
         if seed_priority is not None:
             seeds = seeds[np.argsort(seed_priority[seeds], kind="stable")]
-        for seed in seeds:
+        for i, seed in enumerate(seeds):
             stats.seeds += 1
             body = _fit(
                 features,
                 int(seed),
-                rows,
-                weights,
+                i == len(seeds) - 1,
+                positives,
                 negative_rows,
                 stats,
                 cp_sat_time,
@@ -147,11 +149,12 @@ def learn_conjunctions(
             if body is not None:
                 break
             stats.unlearnable_seeds += 1
-        if body is None:
+        if body is None or body is TOO_RARE:
             is_open[first] = False
             stats.unexplained_bags += 1
             continue
-        covered = np.unique(owner[holds(features, rows, body)])
+        body, holds_on = body
+        covered = np.unique(owner[holds_on])
         support = float(bag_weights[covered].sum())
         if support < min_support:
             is_open[first] = False
@@ -162,21 +165,83 @@ def learn_conjunctions(
     return learned, stats
 
 
-def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, feature_cost, required):
+@dataclass(frozen=True)
+class _Positives:
+    """The rows of the bags still open, and what a conjunction must explain to be kept."""
+
+    rows: np.ndarray
+    weights: np.ndarray  # per row: its bag's weight shared among the bag's rows
+    owner: np.ndarray  # per row: its bag
+    bag_weights: np.ndarray
+    min_support: float
+    # every sum of weights is exact in floating point, in any order (whole numbers, as for
+    # attribute targets), so sums may be taken in pieces
+    exact_sums: bool
+
+    def most_support(self, among: np.ndarray) -> float:
+        """The support of a conjunction that holds on at most the rows ``among``."""
+        return float(self.bag_weights[np.unique(self.owner[among])].sum())
+
+
+# _fit's answer when no conjunction grown from the seed can reach the minimum support
+TOO_RARE = object()
+ANCHOR_BLOCK = 32  # features whose coverage is summed at a time in the anchor search
+
+
+def _anchor(features, active: np.ndarray, positives: _Positives) -> tuple[int, np.ndarray]:
+    """The anchor among the seed's ``active`` features (its index there), and the positives
+    that have it (indices into ``positives.rows``).
+
+    The anchor maximises coverage / (rows with it + 1) ** ANCHOR_RARITY, the first on ties.
+    A feature's coverage is at most the positives' total weight, so once the rarest features
+    not yet looked at cannot reach the best ratio even covering everything, the rest are never
+    read (most of a seed's features are common scenery).
+    """
+    rows, weights = positives.rows, positives.weights
+    denominator = (features.totals()[active].astype(np.float64) + 1.0) ** ANCHOR_RARITY
+    if not positives.exact_sums:  # sums in another order could break a tie another way
+        coverage = weights @ features.values(rows, active)
+        at = int(np.argmax(coverage / denominator))
+        return at, np.flatnonzero(features.values(rows, active[at : at + 1])[:, 0])
+    order = np.argsort(denominator, kind="stable")
+    bound = float(weights.sum())
+    best_ratio, best_at, best_column = -1.0, -1, None
+    for start in range(0, len(order), ANCHOR_BLOCK):
+        block = order[start : start + ANCHOR_BLOCK]
+        if bound / denominator[block[0]] < best_ratio:
+            break
+        present = features.values(rows, active[block])
+        ratio = (weights @ present) / denominator[block]
+        top = ratio.max()
+        at = int(block[ratio == top].min())
+        if top > best_ratio or (top == best_ratio and at < best_at):
+            best_ratio, best_at = top, at
+            best_column = present[:, np.flatnonzero(block == at)[0]]
+    return best_at, np.flatnonzero(best_column)
+
+
+def _fit(
+    features, seed, last_seed, positives, negative_rows, stats, cp_sat_time, feature_cost, required
+):
+    """A zero-false-positive conjunction grown from ``seed`` and the positives it holds on
+    (indices into ``positives.rows``); None if none exists (the bag's next seed is tried),
+    TOO_RARE if none can be kept (for the last seed, this comes first: both close the bag)."""
     active = features.active(seed)
     cost = np.ones(len(active)) if feature_cost is None else feature_cost[active]
-    present = features.values(rows, active)  # positives x seed features
-    coverage = weights @ present
-    totals = features.totals()[active].astype(np.float64)
-    anchor_at = int(np.argmax(coverage / (totals + 1.0) ** ANCHOR_RARITY))
+    anchor_at, with_anchor = _anchor(features, active, positives)
     anchor = int(active[anchor_at])
+    # every conjunction holds the anchor, so what it can explain is known before any LP
+    too_rare = positives.most_support(with_anchor) < positives.min_support
+    if too_rare and last_seed:
+        return TOO_RARE
     near = features.rows_with(anchor, among=negative_rows)
     missing_n = ~features.values(near, active)
     if len(near) and (~missing_n.any(axis=1)).any():
         return None  # a negative has every feature of the seed: nothing separates them
-    with_anchor = present[:, anchor_at]
-    missing_p = ~present[with_anchor]
-    weights_p = weights[with_anchor]
+    if too_rare:
+        return TOO_RARE
+    missing_p = ~features.values(positives.rows[with_anchor], active)
+    weights_p = positives.weights[with_anchor]
     fixed = np.isin(active, required(seed)) if required else np.zeros(len(active), dtype=bool)
     fixed[anchor_at] = True
     # 1. find the cluster of positives one relaxed schema can solve
@@ -197,9 +262,10 @@ def _fit(features, seed, rows, weights, negative_rows, stats, cp_sat_time, featu
         )
         chosen = support[chosen]
     body = tuple(sorted(int(f) for f in active[chosen]))
-    if len(near) and (~missing_n[:, np.isin(active, body)].any(axis=1)).any():
+    in_body = np.isin(active, body)
+    if len(near) and (~missing_n[:, in_body].any(axis=1)).any():
         raise AssertionError("learned a schema with a false positive")  # cannot happen
-    return body
+    return body, with_anchor[~missing_p[:, in_body].any(axis=1)]
 
 
 def _lp(

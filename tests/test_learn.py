@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 from schemalang.solver.features import DenseFeatures
-from schemalang.solver.greedy import holds, learn_conjunctions
+from schemalang.solver.greedy import ANCHOR_RARITY, _anchor, _Positives, holds, learn_conjunctions
 from schemalang.solver.learn import Learner
 from schemalang.solver.rows import RowStore, Window
 
@@ -57,6 +57,44 @@ def test_multiple_instance_bags_are_explained_by_one_row_each():
         fires |= holds(features, everything, c.features)
     assert not fires[remaining].any()  # zero false positives
     assert all(fires[bag].any() for bag in bags)  # every bag explained
+
+
+@pytest.mark.parametrize("whole_weights", [True, False])
+def test_the_anchor_search_finds_the_best_ratio_and_the_first_on_ties(whole_weights):
+    rng = np.random.default_rng(5)
+    # features of very different rarity, many duplicated columns (ties)
+    base = rng.random((3000, 40)) < np.geomspace(0.002, 0.9, 40)
+    features = DenseFeatures(np.concatenate([base, base[:, ::3]], axis=1))
+    for trial in range(30):
+        rows = np.sort(rng.choice(3000, 400, replace=False))
+        weights = rng.integers(1, 4, size=len(rows)).astype(np.float64)
+        if not whole_weights:
+            weights /= rng.integers(1, 4, size=len(rows))
+        active = np.flatnonzero(features.matrix[rows[trial]])
+        positives = _Positives(
+            rows, weights, np.arange(len(rows)), weights, 0.0, exact_sums=whole_weights
+        )
+        at, with_anchor = _anchor(features, active, positives)
+        present = features.matrix[np.ix_(rows, active)]
+        ratio = (weights @ present) / (features.totals()[active] + 1.0) ** ANCHOR_RARITY
+        assert at == int(np.argmax(ratio))
+        assert np.array_equal(with_anchor, np.flatnonzero(present[:, at]))
+
+
+def test_window_features_read_the_cell_types_attributes(mini_learner):
+    f = mini_learner.features
+    rng = np.random.default_rng(0)
+    rows = rng.choice(f.n_rows, 50, replace=False)
+    features = np.sort(rng.choice(f.n_features, 300, replace=False))
+    got = f.values(rows, features)
+    for j, feature in enumerate(features):
+        if feature >= f.n_cell_features:
+            expected = f.actions[rows] == feature - f.n_cell_features
+        else:
+            k, a = divmod(int(feature), f.n_attributes)
+            expected = f.type_attrs[f.windows[rows, k], a]
+        assert np.array_equal(got[:, j], expected)
+        assert np.array_equal(f.rows_with(int(feature), among=rows), rows[expected])
 
 
 @pytest.fixture(scope="module")
