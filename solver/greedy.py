@@ -59,6 +59,8 @@ class GreedyStats:
     unexplained_bags: int = 0
     lp_solves: int = 0
     cp_sat_solves: int = 0
+    # every positive row some learned conjunction holds on (ids of ``features``' rows)
+    held_rows: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     extras: dict = field(default_factory=dict)
 
 
@@ -120,6 +122,7 @@ def learn_conjunctions(
     is_open = np.zeros(len(bags), dtype=bool)
     is_open[open_bags] = True
     negative_rows = np.flatnonzero(negative)
+    held = np.zeros(len(all_rows), dtype=bool)
     queue = iter(open_bags)
     first = next(queue, None)
     while first is not None and len(learned) < budget:
@@ -162,6 +165,12 @@ def learn_conjunctions(
             continue
         learned.append(Conjunction(body, support))
         is_open[covered] = False
+        held[np.flatnonzero(live)[holds_on]] = True
+    # a row closed unexplained may still hold a conjunction learned after it was closed
+    left = np.flatnonzero(~held)
+    for c in learned:
+        held[left[holds(features, all_rows[left], c.features)]] = True
+    stats.held_rows = np.unique(all_rows[held])
     return learned, stats
 
 

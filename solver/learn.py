@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from schemalang.solver.features import WindowFeatures
-from schemalang.solver.greedy import Conjunction, GreedyStats, holds, learn_conjunctions
+from schemalang.solver.greedy import Conjunction, GreedyStats, learn_conjunctions
 from schemalang.solver.rows import Dataset, attribute_mask, window_offsets
 
 from schemalang import nodes as N
@@ -162,10 +162,9 @@ class Learner:
             self._schema(f"{name_part(key)}_off_{i + 1}", f"not {key}", c)
             for i, c in enumerate(off.raw)
         ]
-        # what the self-transition already predicts on
+        # what the self-transition already predicts on (no schema holds on a negative)
         stays = current.copy()
-        for c in off.raw:
-            stays[on_rows[holds(self.features, on_rows, c.features)]] = False
+        stays[off.stats.held_rows] = False
         on_pos = np.flatnonzero(clear & label & ~stays)
         on_neg = np.flatnonzero(clear & ~label)
         on = self._learn(f"{key} on", on_pos, weight[on_pos], on_neg, [])
