@@ -22,7 +22,7 @@ class WindowFeatures:
     ):
         # row-major: the learner reads hundreds of features (a seed's) of a few thousand rows at
         # a time, and a row's window cells are then next to each other in memory (measured: 3-5x
-        # faster than column-major; only ``rows_with``, one cell of many rows, prefers columns)
+        # faster than column-major; ``rows_with``, one cell of many rows, has its own index)
         self.windows = np.ascontiguousarray(windows)
         self.actions = actions
         self.type_attrs = type_attrs
@@ -32,6 +32,8 @@ class WindowFeatures:
         self.n_cell_features = self.window_size * self.n_attributes
         self.n_features = self.n_cell_features + n_actions
         self._totals: np.ndarray | None = None
+        self._rare: dict[int, _RareRows] = {}  # per window cell, built on first use
+        self._types_with = [np.flatnonzero(type_attrs[:, a]) for a in range(self.n_attributes)]
 
     def split(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(window cell, attribute) of cell features."""
@@ -65,12 +67,21 @@ class WindowFeatures:
         return out
 
     def rows_with(self, feature: int, among: np.ndarray | None = None) -> np.ndarray:
-        """Rows (optionally among a subset) where ``feature`` holds."""
+        """Rows (optionally among a subset, given as sorted row ids) where ``feature`` holds,
+        in ascending order."""
         rows = np.arange(self.n_rows) if among is None else np.asarray(among, dtype=np.int64)
         if feature >= self.n_cell_features:
             return rows[self.actions[rows] == feature - self.n_cell_features]
         k, a = divmod(int(feature), self.n_attributes)
-        return rows[self.type_attrs[self.windows[rows, k], a]]
+        if k not in self._rare:
+            self._rare[k] = _RareRows(self.windows[:, k], len(self.type_attrs))
+        found = self._rare[k].rows_of(self._types_with[a])
+        if found is None:  # a common feature: read the cell of every row
+            return rows[self.type_attrs[self.windows[rows, k], a]]
+        if among is None:
+            return found
+        at = np.minimum(np.searchsorted(rows, found), len(rows) - 1)
+        return found[rows[at] == found] if len(rows) else rows
 
     def totals(self) -> np.ndarray:
         """How many rows have each feature (for choosing rare anchors)."""
@@ -83,6 +94,36 @@ class WindowFeatures:
             acts = np.bincount(self.actions, minlength=self.n_actions)
             self._totals = np.concatenate([cells, acts])
         return self._totals
+
+
+class _RareRows:
+    """For one window cell, the rows of each cell type that few rows have there, by type.
+
+    The learner's anchors are rare features (see :mod:`schemalang.solver.greedy`), and finding
+    the negatives that have one is otherwise a read of one cell of every row, strided across the
+    row-major matrix; with this it costs about as much as the rows it returns.
+    """
+
+    def __init__(self, column: np.ndarray, n_types: int, share: int = 64):
+        counts = np.bincount(column, minlength=n_types)
+        self.rare = counts <= len(column) // share
+        self.counts = np.where(self.rare, counts, 0)
+        rows = np.flatnonzero(self.rare[column])
+        self.rows = rows[np.argsort(column[rows], kind="stable")]
+        self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+
+    def rows_of(self, types: np.ndarray) -> np.ndarray | None:
+        """Ascending rows whose type is one of ``types``; None if one of them is common."""
+        if not self.rare[types].all():
+            return None
+        types = types[self.counts[types] > 0]
+        if len(types) == 0:
+            return np.zeros(0, dtype=np.int64)
+        if len(types) == 1:
+            return self.rows[self.starts[types[0]] : self.starts[types[0] + 1]]
+        found = np.concatenate([self.rows[self.starts[t] : self.starts[t + 1]] for t in types])
+        found.sort()
+        return found
 
 
 class DenseFeatures:

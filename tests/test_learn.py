@@ -84,17 +84,22 @@ def test_the_anchor_search_finds_the_best_ratio_and_the_first_on_ties(whole_weig
 def test_window_features_read_the_cell_types_attributes(mini_learner):
     f = mini_learner.features
     rng = np.random.default_rng(0)
-    rows = rng.choice(f.n_rows, 50, replace=False)
-    features = np.sort(rng.choice(f.n_features, 300, replace=False))
+    rows = np.sort(rng.choice(f.n_rows, 400, replace=False))
+    # the features of a few rows (present: rare and common ones) and some absent ones
+    features = np.union1d(
+        np.concatenate([f.active(int(r)) for r in rows[:3]]),
+        rng.choice(f.n_features, 100, replace=False),
+    )
     got = f.values(rows, features)
-    for j, feature in enumerate(features):
+    for j, feature in enumerate(features.tolist()):
         if feature >= f.n_cell_features:
-            expected = f.actions[rows] == feature - f.n_cell_features
+            everywhere = f.actions == feature - f.n_cell_features
         else:
-            k, a = divmod(int(feature), f.n_attributes)
-            expected = f.type_attrs[f.windows[rows, k], a]
-        assert np.array_equal(got[:, j], expected)
-        assert np.array_equal(f.rows_with(int(feature), among=rows), rows[expected])
+            k, a = divmod(feature, f.n_attributes)
+            everywhere = f.type_attrs[f.windows[:, k], a]
+        assert np.array_equal(got[:, j], everywhere[rows])
+        assert np.array_equal(f.rows_with(feature, among=rows), rows[everywhere[rows]])
+        assert np.array_equal(f.rows_with(feature), np.flatnonzero(everywhere))
 
 
 @pytest.fixture(scope="module")
