@@ -8,6 +8,7 @@ values of a few features on a few rows at a time.
 from __future__ import annotations
 
 import numpy as np
+from schemalang.solver.windows import WindowMatrix
 
 
 class WindowFeatures:
@@ -15,7 +16,7 @@ class WindowFeatures:
 
     def __init__(
         self,
-        windows: np.ndarray,
+        windows: WindowMatrix,
         actions: np.ndarray,
         type_attrs: np.ndarray,
         n_actions: int,
@@ -23,10 +24,10 @@ class WindowFeatures:
         # row-major: the learner reads hundreds of features (a seed's) of a few thousand rows at
         # a time, and a row's window cells are then next to each other in memory (measured: 3-5x
         # faster than column-major; ``rows_with``, one cell of many rows, has its own index)
-        self.windows = np.ascontiguousarray(windows)
+        self.windows = windows
         self.actions = actions
         self.type_attrs = type_attrs
-        self.n_rows, self.window_size = windows.shape
+        self.n_rows, self.window_size = windows.n_rows, windows.size
         self.n_attributes = type_attrs.shape[1]
         self.n_actions = n_actions
         self.n_cell_features = self.window_size * self.n_attributes
@@ -44,7 +45,7 @@ class WindowFeatures:
 
     def active(self, row: int) -> np.ndarray:
         """Sorted ids of the features that hold in one row."""
-        k, a = np.nonzero(self.type_attrs[self.windows[row]])
+        k, a = np.nonzero(self.type_attrs[self.windows.row(row)])
         cell = k * self.n_attributes + a
         return np.append(cell, self.n_cell_features + self.actions[row]).astype(np.int64)
 
@@ -54,7 +55,7 @@ class WindowFeatures:
         features = np.asarray(features, dtype=np.int64)
         action = self.is_action(features)
         k, a = self.split(np.where(action, 0, features))
-        types = self.windows.ravel().take(rows[:, None] * self.window_size + k)
+        types = self.windows.cells(rows, k)
         # one flat lookup in a (feature, type) table: fancy 2-D indexing is several times slower
         table = np.ascontiguousarray(self.type_attrs[:, a].T).ravel()
         at = types.astype(np.intp)
@@ -74,10 +75,10 @@ class WindowFeatures:
             return rows[self.actions[rows] == feature - self.n_cell_features]
         k, a = divmod(int(feature), self.n_attributes)
         if k not in self._rare:
-            self._rare[k] = _RareRows(self.windows[:, k], len(self.type_attrs))
+            self._rare[k] = _RareRows(self.windows.column(k), len(self.type_attrs))
         found = self._rare[k].rows_of(self._types_with[a])
         if found is None:  # a common feature: read the cell of every row
-            return rows[self.type_attrs[self.windows[rows, k], a]]
+            return rows[self.type_attrs[self.windows.cells(rows, np.array([k]))[:, 0], a]]
         if among is None:
             return found
         at = np.minimum(np.searchsorted(rows, found), len(rows) - 1)
@@ -89,7 +90,7 @@ class WindowFeatures:
             n_types = self.type_attrs.shape[0]
             hist = np.zeros((self.window_size, n_types), dtype=np.int64)
             for k in range(self.window_size):
-                hist[k] = np.bincount(self.windows[:, k], minlength=n_types)
+                hist[k] = np.bincount(self.windows.column(k), minlength=n_types)
             cells = (hist @ self.type_attrs.astype(np.int64)).ravel()
             acts = np.bincount(self.actions, minlength=self.n_actions)
             self._totals = np.concatenate([cells, acts])

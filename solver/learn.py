@@ -80,7 +80,6 @@ class Learner:
             dataset.type_attrs,
             len(self.actions),
         )
-        dataset.windows = self.features.windows  # one copy, in the features' layout
         self.drow, self.dcol = window_offsets(dataset.window)
         # Prefer causes near the target: a feature costs 1 plus a little per cell of distance,
         # so a schema never trades a nearby literal for an equally separating faraway one.
@@ -90,12 +89,13 @@ class Learner:
         # For rewards, try first the rows whose centre cell changes (events cause rewards), and
         # among those the rows centred on the rarest thing (the ball rather than a brick pixel).
         changed = np.zeros(dataset.n_rows, dtype=bool)
-        centre_type = dataset.windows[dataset.outcome_row, dataset.centre] if dataset.n_rows else []
+        centres = dataset.windows.column(dataset.centre)
+        centre_type = centres[dataset.outcome_row]
         changed[dataset.outcome_row[dataset.outcome_type != centre_type]] = True
         totals = self.features.totals()[: self.features.n_cell_features]
         centre_totals = totals.reshape(-1, len(self.vocabulary))[dataset.centre].astype(np.float64)
         per_type = np.where(dataset.type_attrs, centre_totals, np.inf).min(axis=1)
-        rarity = per_type[dataset.windows[:, dataset.centre]] if dataset.n_rows else np.zeros(0)
+        rarity = per_type[centres]
         self.seed_priority = np.lexsort((rarity, ~changed))
         self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
         self._wide_guard(centre_totals)
@@ -114,7 +114,7 @@ class Learner:
         wide = attribute_mask(ds.wide_attributes, len(self.vocabulary))
         type_is_wide = (ds.type_attrs & wide).any(axis=1)
         seen = np.zeros(len(ds.type_attrs), dtype=bool)
-        seen[ds.windows[:, ds.centre] if ds.n_rows else []] = True
+        seen[ds.windows.column(ds.centre)] = True
         # wide attributes, and those no centre outside an object part ever had (green, not red)
         self.only_on_parts = wide | ~ds.type_attrs[seen & ~type_is_wide].any(axis=0)
         self._type_is_wide = type_is_wide
@@ -128,7 +128,7 @@ class Learner:
         ds, n_attributes = self.dataset, len(self.vocabulary)
 
         def required(seed: int) -> np.ndarray:
-            centre = ds.windows[seed, ds.centre]
+            centre = ds.windows.cells(np.array([seed]), np.array([ds.centre]))[0, 0]
             if not self._type_is_wide[centre]:
                 return np.zeros(0, dtype=np.int64)  # its wide cells are unseen: nothing to guard
             candidates = np.flatnonzero(ds.type_attrs[centre] & self.only_on_parts)

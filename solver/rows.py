@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 
 OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
-UNSEEN_TYPE = 1  # no attribute: the wide window's cells, for a target that gets the narrow one
 TYPE_SPACE = 1 << 16  # cell types are uint16
 MERGE_EVERY = 500  # transitions between merges of the outcome counts
 
@@ -186,8 +186,11 @@ class RowStore:
         self._wide_types = np.zeros(0, dtype=bool)  # per cell type, grown with the table
         self._row_ids: dict[bytes, int] = {}
         self._n_rows = 0
-        self._windows: list[np.ndarray] = []  # blocks of new rows, one per transition
-        self._actions: list[np.ndarray] = []
+        # the rows' windows as a WindowMatrix holds them: narrow part, wide part, which rows
+        self._narrow = RowBuffer(self.narrow_size)
+        self._wide = RowBuffer(self.window_size - self.narrow_size)
+        self._wide_row = RowBuffer(1, np.int64)
+        self._actions = RowBuffer(1, np.int64)
         self._padded: np.ndarray | None = None  # the type grid inside a border of OUTSIDE_TYPE
         self._flat_offsets = np.zeros(0, dtype=np.int64)
         # outcomes as keys row * TYPE_SPACE + next type: recent ones raw, older ones merged
@@ -305,7 +308,7 @@ class RowStore:
 
     def _rows(self, grid: np.ndarray, cells: np.ndarray, action: int) -> np.ndarray:
         """Row ids of the windows around ``cells`` under ``action``; new rows are stored."""
-        windows = self._windows_at(grid, cells)
+        windows, wide = self._windows_at(grid, cells)
         keys = np.concatenate([windows, np.full((len(cells), 1), action, np.uint16)], axis=1)
         view = keys.view(np.dtype((np.void, keys.shape[1] * keys.itemsize))).ravel()
         _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
@@ -320,13 +323,22 @@ class RowStore:
             ids[new] = np.arange(self._n_rows, self._n_rows + len(new))
             self._n_rows += len(new)
             self._row_ids.update(zip([digests[i] for i in new], ids[new].tolist(), strict=True))
-            self._windows.append(windows[first[new]])  # a copy of the new rows only
-            self._actions.append(np.full(len(new), action, dtype=np.int64))
+            self._store(windows[first[new]], wide[first[new]], action)
         return ids[inverse.ravel()]
 
-    def _windows_at(self, grid: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    def _store(self, windows: np.ndarray, wide: np.ndarray, action: int) -> None:
+        n = self.narrow_size
+        self._narrow.append(windows[:, :n])
+        wide_row = np.full(len(windows), -1, dtype=np.int64)
+        if n < self.window_size:
+            wide_row[wide] = np.arange(self._wide.n, self._wide.n + int(wide.sum()))
+            self._wide.append(windows[wide, n:])
+        self._wide_row.append(wide_row)
+        self._actions.append(np.full(len(windows), action, dtype=np.int64))
+
+    def _windows_at(self, grid: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """uint16 (len(cells), window size): the cell types around each cell (narrow targets
-        read UNSEEN_TYPE beyond their narrow window)."""
+        read UNSEEN_TYPE beyond their narrow window), and which cells see the wide window."""
         h, w = grid.shape
         r0 = self.window.reach
         if self._padded is None or self._padded.shape != (h + 2 * r0, w + 2 * r0):
@@ -338,26 +350,29 @@ class RowStore:
         base = (rows + r0) * (w + 2 * r0) + cols + r0
         n = self.narrow_size
         if n == self.window_size:
-            return padded.take(base[:, None] + offsets)
+            return padded.take(base[:, None] + offsets), np.zeros(len(cells), dtype=bool)
         windows = np.full((len(cells), self.window_size), UNSEEN_TYPE, dtype=np.uint16)
         windows[:, :n] = padded.take(base[:, None] + offsets[:n])
-        wide = np.flatnonzero(self._is_wide(grid.ravel()[cells]))
+        wide = self._is_wide(grid.ravel()[cells])
         windows[wide, n:] = padded.take(base[wide, None] + offsets[n:])
-        return windows
+        return windows, wide
 
     # ------------------------------------------------------------------ results
-    def _window_matrix(self) -> np.ndarray:
-        """The rows' windows, one row each, in order of their ids."""
-        if not self._windows:
-            return np.zeros((0, self.window_size), dtype=np.uint16)
-        return np.concatenate(self._windows)
+    def _window_matrix(self) -> WindowMatrix:
+        """The rows' windows, in order of their ids."""
+        return WindowMatrix(
+            self._narrow.array(),
+            self._wide.array(),
+            self._wide_row.array()[:, 0],
+            self.window_size,
+        )
 
     def dataset(self) -> Dataset:
         self._merge()
         rows_of, types_of = np.divmod(self._keys, TYPE_SPACE)
         return Dataset(
             windows=self._window_matrix(),
-            actions=np.concatenate(self._actions) if self._actions else np.zeros(0, np.int64),
+            actions=self._actions.array()[:, 0],
             outcome_row=rows_of,
             outcome_type=types_of,
             outcome_count=self._counts.copy(),
@@ -377,7 +392,7 @@ class RowStore:
 class Dataset:
     """Deduplicated rows and what followed them; everything the learner needs."""
 
-    windows: np.ndarray  # (rows, window cells) uint16 cell types
+    windows: WindowMatrix  # (rows, window cells) uint16 cell types
     actions: np.ndarray  # (rows,)
     outcome_row: np.ndarray  # (pairs,) row id ...
     outcome_type: np.ndarray  # ... the type its centre cell had at t+1 ...
@@ -394,7 +409,7 @@ class Dataset:
 
     @property
     def n_rows(self) -> int:
-        return len(self.windows)
+        return self.windows.n_rows
 
     @property
     def centre(self) -> int:
@@ -413,4 +428,4 @@ class Dataset:
 
     def current(self, attribute: int) -> np.ndarray:
         """The attribute's value at the row's centre cell at time t."""
-        return self.type_attrs[self.windows[:, self.centre], attribute]
+        return self.type_attrs[self.windows.column(self.centre), attribute]

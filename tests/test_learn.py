@@ -91,12 +91,13 @@ def test_window_features_read_the_cell_types_attributes(mini_learner):
         rng.choice(f.n_features, 100, replace=False),
     )
     got = f.values(rows, features)
+    windows = f.windows.full()
     for j, feature in enumerate(features.tolist()):
         if feature >= f.n_cell_features:
             everywhere = f.actions == feature - f.n_cell_features
         else:
             k, a = divmod(feature, f.n_attributes)
-            everywhere = f.type_attrs[f.windows[:, k], a]
+            everywhere = f.type_attrs[windows[:, k], a]
         assert np.array_equal(got[:, j], everywhere[rows])
         assert np.array_equal(f.rows_with(feature, among=rows), rows[everywhere[rows]])
         assert np.array_equal(f.rows_with(feature), np.flatnonzero(everywhere))

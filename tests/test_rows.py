@@ -47,8 +47,11 @@ def test_only_object_parts_see_the_wide_window():
     far_right = np.flatnonzero((drow == 0) & (dcol == 3))[0]
     b_row = np.flatnonzero(data.current(B))[0]
     a_row = np.flatnonzero(data.current(A))[0]
-    assert data.type_attrs[data.windows[b_row, far_right], A]  # b sees a three cells away
-    assert (data.windows[a_row, data.window.narrow_size :] == UNSEEN_TYPE).all()
+    windows = data.windows.full()
+    assert data.type_attrs[windows[b_row, far_right], A]  # b sees a three cells away
+    assert (windows[a_row, data.window.narrow_size :] == UNSEEN_TYPE).all()
+    # only b's rows keep their wide part
+    assert data.windows.wide_row[b_row] >= 0 and data.windows.wide_row[a_row] == -1
     assert not data.type_attrs[UNSEEN_TYPE].any()
 
 
@@ -103,6 +106,8 @@ def test_beyond_the_screen_is_its_own_cell_type():
     rows.start_episode(world("a", "-", "-", "-"))
     rows.add(0, world("a", "-", "-", "-"), 1)
     data = rows.dataset()
-    assert (data.windows == OUTSIDE_TYPE).any()  # the top and bottom rows, and the row's ends
+    assert (
+        data.windows.full() == OUTSIDE_TYPE
+    ).any()  # the top and bottom rows, and the row's ends
     assert not data.type_attrs[OUTSIDE_TYPE].any()
     assert data.step_rewards.tolist() == [1] and len(data.bags) == 1

@@ -33,6 +33,7 @@ from schemalang.parser import parse
 from schemalang.printer import dumps, schema_lines
 from schemalang.solver.learn import LearnConfig, Learner, program_header
 from schemalang.solver.rows import Dataset, Window
+from schemalang.solver.windows import WindowMatrix
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,9 @@ def checkpoint_dir(output: Path) -> Path:
 def _save_dataset(ds: Dataset, path: Path) -> None:
     lengths = np.array([len(b) for b in ds.bags], dtype=np.int64)
     arrays = dict(
-        windows=ds.windows,
+        narrow_windows=ds.windows.narrow,
+        wide_windows=ds.windows.wide,
+        wide_row=ds.windows.wide_row,
         actions=ds.actions,
         outcome_row=ds.outcome_row,
         outcome_type=ds.outcome_type,
@@ -83,14 +86,24 @@ def _load_dataset(path: Path) -> Dataset:
     with np.load(path) as data:
         split = np.cumsum(data["bag_lengths"])[:-1]
         transitions, occurrences, excluded = (int(x) for x in data["counts"])
+        window = Window(*(int(x) for x in data["window"]))
+        if "windows" in data:  # a checkpoint from before windows were stored in two parts
+            windows = WindowMatrix.from_full(data["windows"], window.narrow_size)
+        else:
+            windows = WindowMatrix(
+                data["narrow_windows"],
+                data["wide_windows"],
+                data["wide_row"],
+                len(window.offsets()[0]),
+            )
         return Dataset(
-            windows=data["windows"],
+            windows=windows,
             actions=data["actions"],
             outcome_row=data["outcome_row"],
             outcome_type=data["outcome_type"],
             outcome_count=data["outcome_count"],
             type_attrs=data["type_attrs"],
-            window=Window(*(int(x) for x in data["window"])),
+            window=window,
             wide_attributes=data["wide_attributes"],
             bags=list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else [],
             step_rewards=data["step_rewards"],
