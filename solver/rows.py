@@ -156,6 +156,26 @@ def _digests(keys: np.ndarray) -> np.ndarray:
         return keys.astype(np.uint64) @ _MULTIPLIERS[: keys.shape[1]]
 
 
+def row_digests(windows: WindowMatrix, actions: np.ndarray, block: int = 1 << 16) -> np.ndarray:
+    """uint64 (rows, 2): each row's digest, as the store made it (window, then action)."""
+    out = np.empty((windows.n_rows, 2), dtype=np.uint64)
+    cells = np.arange(windows.size)
+    for start in range(0, windows.n_rows, block):
+        rows = np.arange(start, min(start + block, windows.n_rows))
+        keys = np.concatenate(
+            [windows.cells(rows, cells), actions[rows, None].astype(np.uint16)], axis=1
+        )
+        out[rows] = _digests(keys)
+    return out
+
+
+def count_keys(keys: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct keys, ascending, and the sum of ``counts`` of each."""
+    unique, inverse = np.unique(keys, return_inverse=True)
+    summed = np.bincount(inverse.ravel(), weights=counts, minlength=len(unique))
+    return unique, summed.astype(np.int64)
+
+
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
     return window.offsets()
 
@@ -274,11 +294,7 @@ class RowStore:
         keys = np.concatenate([self._keys, *self._recent])
         counts = np.concatenate([self._counts, np.ones(len(keys) - len(self._keys), np.int64)])
         self._recent = []
-        unique, inverse = np.unique(keys, return_inverse=True)
-        self._keys = unique
-        self._counts = np.bincount(inverse.ravel(), weights=counts, minlength=len(unique)).astype(
-            np.int64
-        )
+        self._keys, self._counts = count_keys(keys, counts)
 
     def _near(self, flat_cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
         """The cells whose window (narrow, or wide for object parts) holds one of ``flat_cells``."""

@@ -1,5 +1,8 @@
 import numpy as np
+from schemalang.solver.merge import merge_datasets
 from schemalang.solver.rows import OUTSIDE_TYPE, UNSEEN_TYPE, RowStore, Window
+
+from schemalang.agent.collect import add_transitions, new_row_store, transitions, vocabulary_of
 
 # a 1 x 4 world with attributes [empty, a, b]
 EMPTY, A, B = 0, 1, 2
@@ -111,3 +114,62 @@ def test_beyond_the_screen_is_its_own_cell_type():
     ).any()  # the top and bottom rows, and the row's ends
     assert not data.type_attrs[OUTSIDE_TYPE].any()
     assert data.step_rewards.tolist() == [1] and len(data.bags) == 1
+
+
+def _same_dataset(x, y, same_order: bool = True) -> None:
+    """Equal datasets; with ``same_order`` False, up to the numbering of the rows."""
+    assert np.array_equal(x.type_attrs, y.type_attrs)
+    assert np.array_equal(x.step_rewards, y.step_rewards)
+    assert (x.transitions, x.occurrences, x.excluded_steps, x.masked_cells) == (
+        y.transitions,
+        y.occurrences,
+        y.excluded_steps,
+        y.masked_cells,
+    )
+    keys = []
+    for d in (x, y):
+        rows = np.concatenate([d.windows.full(), d.actions[:, None].astype(np.uint16)], axis=1)
+        keys.append([r.tobytes() for r in rows])
+    if same_order:
+        assert keys[0] == keys[1]
+    assert sorted(keys[0]) == sorted(keys[1])
+    for name in ("outcome", "bags"):
+        seen = []
+        for d, k in zip((x, y), keys, strict=True):
+            if name == "outcome":
+                row_keys = [k[r] for r in d.outcome_row.tolist()]
+                outcomes = zip(row_keys, d.outcome_type, d.outcome_count, strict=True)
+                seen.append(sorted(outcomes))
+            else:
+                seen.append([sorted(k[r] for r in bag) for bag in d.bags])
+        assert seen[0] == seen[1], name
+
+
+def test_merged_streams_equal_one_store_that_saw_them_in_turn():
+    vocabulary = vocabulary_of("mini")
+    streams = [list(transitions("mini", 400, 5, "explore", stream=i)) for i in range(3)]
+    parts = []
+    for stream in streams:
+        part = new_row_store(vocabulary)
+        add_transitions(part, stream)
+        parts.append(part.dataset())
+    one = new_row_store(vocabulary)
+    for stream in streams:
+        add_transitions(one, stream)  # each stream starts an episode
+    merged = merge_datasets(parts)
+    # a frame's new rows are numbered in the order of their cell type ids, which a later part
+    # numbered its own way: the same rows, in another order
+    _same_dataset(merged, one.dataset(), same_order=False)
+    # the later streams met rows and cell types the first had already numbered
+    assert merged.n_rows < sum(p.n_rows for p in parts)
+    assert len(merged.type_attrs) < sum(len(p.type_attrs) for p in parts)
+
+
+def test_collecting_in_parallel_gives_the_same_rows(monkeypatch):
+    import schemalang.agent.collect as collect
+
+    monkeypatch.setattr(collect, "CHUNK_FRAMES", 300)
+    serial = collect.collect_rows("mini", 700, 2, "explore", workers=1)
+    parallel = collect.collect_rows("mini", 700, 2, "explore", workers=2)
+    _same_dataset(serial, parallel)
+    assert serial.transitions + serial.excluded_steps == 700

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 
 import numpy as np
 
 from schemalang.envs import make, resolve
 from schemalang.envs.policies import get_policy
+from schemalang.solver.merge import merge_datasets
 from schemalang.solver.rows import Dataset, RowStore, Window
 
 ACTIONS = ("noop", "left", "right")
@@ -17,6 +21,7 @@ OUTSIDE = ("wall",)
 # a 9 x 9 square plus the target's row out to 24 cells: a 23-px paddle's far end sees the wall;
 # a brick part sees 19 x 11, so that every part of an 8 x 4 brick sees a ball touching it
 DEFAULT_WINDOW = Window(4, 24, 0, wide_x=9, wide_y=5)
+PROGRESS_EVERY = 1000  # frames between progress reports
 OBJECT = "brick"  # the object whose attributes get the wide window: it vanishes whole
 
 
@@ -64,9 +69,11 @@ def transitions(
     policy: str = "track",
     deterministic: bool = False,
     chooser: Callable[[np.ndarray], int] | None = None,
+    stream: int = 0,
 ):
     """Yield ``frames`` transitions of ``env_name`` played by ``policy`` (or by ``chooser``, which
-    sees the entity state: the planning agent); ``None`` between episodes.
+    sees the entity state: the planning agent); ``None`` between episodes. ``stream`` > 0 gives
+    another, independent stream of the same seed (its own episodes and policy draws).
 
     A transition is unpredictable from entity states when the previous step sped the ball up
     (its velocity index is re-read in the new table) or respawned it (its motion is unknown).
@@ -76,8 +83,10 @@ def transitions(
     env = make(variant.short, entities=True, deterministic=deterministic)
     act = get_policy(policy) if chooser is None else None
     drawn = _drawn_attributes(env.unwrapped.vocabulary.names)
-    rng = np.random.default_rng([seed, 7])
-    episode = 0
+    rng = np.random.default_rng([seed, 7] if stream == 0 else [seed, 7, stream])
+    # a stream has far fewer than 10,000 episodes, so no two streams of seeds up to 9 streams
+    # apart share an episode seed
+    episode = 10_000 * stream
     _, info = env.reset(seed=seed * 100_003 + episode)
     state, radius, sped_up, respawned = info["entities"], info["radius"], False, False
     for _ in range(frames):
@@ -110,6 +119,10 @@ def vocabulary_of(env_name: str) -> list[str]:
     return list(env.unwrapped.vocabulary.names)
 
 
+CHUNK_FRAMES = 50_000  # frames per independent stream when collecting in parallel
+_PROGRESS = None  # frames done by all chunks: a shared counter the forked workers inherit
+
+
 def collect_rows(
     env_name: str,
     frames: int,
@@ -118,11 +131,55 @@ def collect_rows(
     deterministic: bool = False,
     window: Window = DEFAULT_WINDOW,
     progress: Callable[[int], None] | None = None,
+    workers: int = 0,
 ) -> Dataset:
-    """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``)."""
-    vocabulary = vocabulary_of(env_name)
-    store = new_row_store(vocabulary, window)
-    add_transitions(store, transitions(env_name, frames, seed, policy, deterministic), progress)
+    """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``).
+
+    More than CHUNK_FRAMES frames are played as independent streams of CHUNK_FRAMES (the first
+    is the stream a shorter run plays), ``workers`` processes at a time (0: one per core), and
+    their rows merged in order: the dataset does not depend on ``workers``.
+    """
+    sizes = [min(CHUNK_FRAMES, frames - start) for start in range(0, frames, CHUNK_FRAMES)]
+    jobs = [(env_name, n, seed, policy, deterministic, window, i) for i, n in enumerate(sizes)]
+    workers = min(workers or os.cpu_count() or 1, len(jobs))
+    if workers <= 1:
+        done = 0
+
+        def counted(n: int) -> None:
+            if progress:
+                progress(done + n)
+
+        parts = []
+        for job in jobs:
+            parts.append(_collect_stream(*job, progress=counted))
+            done += job[1]
+        return merge_datasets(parts)
+    global _PROGRESS
+    context = multiprocessing.get_context("fork")
+    _PROGRESS = context.Value("q", 0)
+    try:
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = [pool.submit(_collect_stream, *job, progress=_count) for job in jobs]
+            while not all(f.done() for f in futures):
+                wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
+                if progress:
+                    progress(min(int(_PROGRESS.value), frames))
+            parts = [f.result() for f in futures]
+    finally:
+        _PROGRESS = None
+    return merge_datasets(parts)
+
+
+def _count(done_in_stream: int) -> None:
+    with _PROGRESS.get_lock():
+        _PROGRESS.value += PROGRESS_EVERY
+
+
+def _collect_stream(env_name, frames, seed, policy, deterministic, window, stream, progress):
+    store = new_row_store(vocabulary_of(env_name), window)
+    add_transitions(
+        store, transitions(env_name, frames, seed, policy, deterministic, stream=stream), progress
+    )
     return store.dataset()
 
 
@@ -150,5 +207,5 @@ def add_transitions(
             masked=item.masked,
         )
         done += 1
-        if progress and done % 1000 == 0:
+        if progress and done % PROGRESS_EVERY == 0:
             progress(done)

@@ -113,7 +113,7 @@ def _load_dataset(path: Path) -> Dataset:
         )
 
 
-def _cached_or_collected(job: LearnJob, rows_path: Path, log) -> Dataset:
+def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> Dataset:
     """The job's rows: from the checkpoint if a killed run left them, else collected now."""
     if rows_path.exists():
         return _load_dataset(rows_path)
@@ -124,7 +124,14 @@ def _cached_or_collected(job: LearnJob, rows_path: Path, log) -> Dataset:
 
     window = Window(job.radius, job.arm_x, job.arm_y, job.radius_y, job.wide_x, job.wide_y)
     dataset = collect_rows(
-        job.env, job.frames, job.seed, job.policy, job.deterministic, window, progress=collected
+        job.env,
+        job.frames,
+        job.seed,
+        job.policy,
+        job.deterministic,
+        window,
+        progress=collected,
+        workers=workers,
     )
     _save_dataset(dataset, rows_path)
     return dataset
@@ -170,7 +177,7 @@ def run_learn(
     atomic_write_text(meta_path, json.dumps(asdict(job), indent=1))
     vocabulary = vocabulary_of(job.env)
     if dataset is None:
-        dataset = _cached_or_collected(job, rows_path, log)
+        dataset = _cached_or_collected(job, rows_path, log, workers)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
     config = LearnConfig(budget=job.budget, min_support=job.min_support)
     learner = Learner(dataset, vocabulary, ACTIONS, config)

@@ -1,0 +1,119 @@
+"""Merging datasets collected apart (in parallel) into one.
+
+Each part numbers its cell types and rows in the order it met them; the merged dataset keeps
+the first part's numbering and appends what each later part adds, in the part's order, so the
+result depends only on the parts and their order. A row of a later part that the merged rows
+already hold (same window and action) becomes that row: its outcomes add to that row's counts.
+The result holds what one store fed the parts' streams in turn would hold, with the same cell
+type ids; only the order of the rows one frame added can differ (a store orders them by their
+type ids, which the part numbered its own way).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from schemalang.solver.rows import (
+    OUTSIDE_TYPE,
+    TYPE_SPACE,
+    Dataset,
+    count_keys,
+    row_digests,
+)
+from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
+
+_DIGEST = np.dtype([("high", "<u8"), ("low", "<u8")])  # sortable 128-bit digests
+
+
+class _TypeTable:
+    """Cell types by attribute combination, numbered as the first part numbered them."""
+
+    def __init__(self, type_attrs: np.ndarray):
+        self.rows = [row for row in np.asarray(type_attrs, dtype=bool)]
+        # type 0 (beyond the screen) can share its attributes with a real cell type: never merged
+        self.ids = {np.packbits(r).tobytes(): i for i, r in enumerate(self.rows) if i > 0}
+
+    def remap(self, type_attrs: np.ndarray) -> np.ndarray:
+        """Global ids of another part's types (appending the new ones)."""
+        out = np.empty(len(type_attrs), dtype=np.uint16)
+        for i, row in enumerate(np.asarray(type_attrs, dtype=bool)):
+            if i in (OUTSIDE_TYPE, UNSEEN_TYPE):
+                out[i] = i
+                continue
+            key = np.packbits(row).tobytes()
+            if key not in self.ids:
+                self.ids[key] = len(self.rows)
+                self.rows.append(row)
+            out[i] = self.ids[key]
+        return out
+
+    def matrix(self) -> np.ndarray:
+        return np.stack(self.rows)
+
+
+def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
+    """One dataset holding every part's rows, outcomes and steps (parts in order)."""
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    types = _TypeTable(first.type_attrs)
+    windows, wide_rows = [first.windows], len(first.windows.wide)
+    actions, bags = [first.actions], list(first.bags)
+    # the merged rows' digests, sorted, and the row id of each
+    first_digests = row_digests(first.windows, first.actions).view(_DIGEST).ravel()
+    digest_ids = np.argsort(first_digests, kind="stable")
+    digests = first_digests[digest_ids]
+    n_rows = first.n_rows
+    keys = [first.outcome_row * TYPE_SPACE + first.outcome_type]
+    counts = [first.outcome_count]
+    for part in parts[1:]:
+        remap = types.remap(part.type_attrs)
+        local = part.windows
+        mine = WindowMatrix(remap[local.narrow], remap[local.wide], local.wide_row, local.size)
+        part_digests = row_digests(mine, part.actions).view(_DIGEST).ravel()
+        at = np.minimum(np.searchsorted(digests, part_digests), max(len(digests) - 1, 0))
+        known = digests[at] == part_digests if len(digests) else np.zeros(len(mine.narrow), bool)
+        ids = np.where(known, digest_ids[at] if len(digests) else 0, -1)
+        new = np.flatnonzero(~known)
+        ids[new] = np.arange(n_rows, n_rows + len(new))
+        n_rows += len(new)
+        sees = local.wide_row[new] >= 0
+        wide_row = np.full(len(new), -1, dtype=np.int64)
+        wide_row[sees] = np.arange(wide_rows, wide_rows + int(sees.sum()))
+        wide_rows += int(sees.sum())
+        windows.append(
+            WindowMatrix(
+                mine.narrow[new], mine.wide[local.wide_row[new][sees]], wide_row, mine.size
+            )
+        )
+        actions.append(part.actions[new])
+        order = np.argsort(np.concatenate([digests, part_digests[new]]), kind="stable")
+        digests = np.concatenate([digests, part_digests[new]])[order]
+        digest_ids = np.concatenate([digest_ids, ids[new]])[order]
+        keys.append(ids[part.outcome_row] * TYPE_SPACE + remap[part.outcome_type])
+        counts.append(part.outcome_count)
+        bags += [np.sort(ids[b]).astype(np.int32) for b in part.bags]
+    merged_keys, merged_counts = count_keys(np.concatenate(keys), np.concatenate(counts))
+    rows_of, types_of = np.divmod(merged_keys, TYPE_SPACE)
+    return Dataset(
+        windows=WindowMatrix(
+            np.concatenate([w.narrow for w in windows]),
+            np.concatenate([w.wide for w in windows]),
+            np.concatenate([w.wide_row for w in windows]),
+            first.windows.size,
+        ),
+        actions=np.concatenate(actions),
+        outcome_row=rows_of,
+        outcome_type=types_of,
+        outcome_count=merged_counts,
+        type_attrs=types.matrix(),
+        window=first.window,
+        bags=bags,
+        step_rewards=np.concatenate([p.step_rewards for p in parts]),
+        transitions=sum(p.transitions for p in parts),
+        occurrences=sum(p.occurrences for p in parts),
+        excluded_steps=sum(p.excluded_steps for p in parts),
+        masked_cells=sum(p.masked_cells for p in parts),
+        wide_attributes=first.wide_attributes,
+    )
