@@ -11,7 +11,7 @@ type ids, which the part numbered its own way).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable
 
 import numpy as np
 from schemalang.solver.rows import (
@@ -52,11 +52,11 @@ class _TypeTable:
         return np.stack(self.rows)
 
 
-def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
-    """One dataset holding every part's rows, outcomes and steps (parts in order)."""
-    if len(parts) == 1:
-        return parts[0]
-    first = parts[0]
+def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
+    """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
+    read one at a time: only the rows they add are kept."""
+    parts = iter(parts)
+    first = next(parts)
     types = _TypeTable(first.type_attrs)
     windows, wide_rows = [first.windows], len(first.windows.wide)
     actions, bags = [first.actions], list(first.bags)
@@ -67,13 +67,17 @@ def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
     n_rows = first.n_rows
     keys = [first.outcome_row * TYPE_SPACE + first.outcome_type]
     counts = [first.outcome_count]
-    for part in parts[1:]:
+    step_rewards = [first.step_rewards]
+    tallies = np.array([first.transitions, first.occurrences, first.excluded_steps])
+    masked = first.masked_cells
+    merged_any = False
+    for part in parts:
+        merged_any = True
         remap = types.remap(part.type_attrs)
         local = part.windows
-        mine = WindowMatrix(remap[local.narrow], remap[local.wide], local.wide_row, local.size)
-        part_digests = row_digests(mine, part.actions).view(_DIGEST).ravel()
+        part_digests = row_digests(local, part.actions, remap).view(_DIGEST).ravel()
         at = np.minimum(np.searchsorted(digests, part_digests), max(len(digests) - 1, 0))
-        known = digests[at] == part_digests if len(digests) else np.zeros(len(mine.narrow), bool)
+        known = digests[at] == part_digests if len(digests) else np.zeros(local.n_rows, bool)
         ids = np.where(known, digest_ids[at] if len(digests) else 0, -1)
         new = np.flatnonzero(~known)
         ids[new] = np.arange(n_rows, n_rows + len(new))
@@ -84,7 +88,10 @@ def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
         wide_rows += int(sees.sum())
         windows.append(
             WindowMatrix(
-                mine.narrow[new], mine.wide[local.wide_row[new][sees]], wide_row, mine.size
+                remap[local.narrow[new]],
+                remap[local.wide[local.wide_row[new][sees]]],
+                wide_row,
+                local.size,
             )
         )
         actions.append(part.actions[new])
@@ -94,6 +101,12 @@ def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
         keys.append(ids[part.outcome_row] * TYPE_SPACE + remap[part.outcome_type])
         counts.append(part.outcome_count)
         bags += [np.sort(ids[b]).astype(np.int32) for b in part.bags]
+        step_rewards.append(part.step_rewards)
+        tallies += [part.transitions, part.occurrences, part.excluded_steps]
+        masked += part.masked_cells
+    if not merged_any:
+        return first
+    del part, local  # the last part's arrays, before the merged copy is made
     merged_keys, merged_counts = count_keys(np.concatenate(keys), np.concatenate(counts))
     rows_of, types_of = np.divmod(merged_keys, TYPE_SPACE)
     return Dataset(
@@ -110,10 +123,10 @@ def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
         type_attrs=types.matrix(),
         window=first.window,
         bags=bags,
-        step_rewards=np.concatenate([p.step_rewards for p in parts]),
-        transitions=sum(p.transitions for p in parts),
-        occurrences=sum(p.occurrences for p in parts),
-        excluded_steps=sum(p.excluded_steps for p in parts),
-        masked_cells=sum(p.masked_cells for p in parts),
+        step_rewards=np.concatenate(step_rewards),
+        transitions=int(tallies[0]),
+        occurrences=int(tallies[1]),
+        excluded_steps=int(tallies[2]),
+        masked_cells=masked,
         wide_attributes=first.wide_attributes,
     )

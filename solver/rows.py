@@ -156,15 +156,22 @@ def _digests(keys: np.ndarray) -> np.ndarray:
         return keys.astype(np.uint64) @ _MULTIPLIERS[: keys.shape[1]]
 
 
-def row_digests(windows: WindowMatrix, actions: np.ndarray, block: int = 1 << 16) -> np.ndarray:
-    """uint64 (rows, 2): each row's digest, as the store made it (window, then action)."""
+def row_digests(
+    windows: WindowMatrix,
+    actions: np.ndarray,
+    renumber: np.ndarray | None = None,
+    block: int = 1 << 16,
+) -> np.ndarray:
+    """uint64 (rows, 2): each row's digest, as the store made it (window, then action), with
+    the cell types ``renumber``ed first if given."""
     out = np.empty((windows.n_rows, 2), dtype=np.uint64)
     cells = np.arange(windows.size)
     for start in range(0, windows.n_rows, block):
         rows = np.arange(start, min(start + block, windows.n_rows))
-        keys = np.concatenate(
-            [windows.cells(rows, cells), actions[rows, None].astype(np.uint16)], axis=1
-        )
+        types = windows.cells(rows, cells)
+        if renumber is not None:
+            types = renumber[types]
+        keys = np.concatenate([types, actions[rows, None].astype(np.uint16)], axis=1)
         out[rows] = _digests(keys)
     return out
 

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import tempfile
 from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from schemalang.agent.dataset_file import load_dataset, save_dataset
 from schemalang.envs import make, resolve
 from schemalang.envs.policies import get_policy
 from schemalang.solver.merge import merge_datasets
@@ -157,17 +160,28 @@ def collect_rows(
     global _PROGRESS
     context = multiprocessing.get_context("fork")
     _PROGRESS = context.Value("q", 0)
-    try:
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            futures = [pool.submit(_collect_stream, *job, progress=_count) for job in jobs]
-            while not all(f.done() for f in futures):
-                wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
-                if progress:
-                    progress(min(int(_PROGRESS.value), frames))
-            parts = [f.result() for f in futures]
-    finally:
-        _PROGRESS = None
-    return merge_datasets(parts)
+    # each part goes through a file: a returned dataset would be pickled whole, twice its size
+    with tempfile.TemporaryDirectory(prefix="schemalang-collect-") as folder:
+        paths = [Path(folder) / f"stream{i}.npz" for i in range(len(jobs))]
+        try:
+            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+                futures = [
+                    pool.submit(_collect_to_file, job, path)
+                    for job, path in zip(jobs, paths, strict=True)
+                ]
+                while not all(f.done() for f in futures):
+                    wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
+                    if progress:
+                        progress(min(int(_PROGRESS.value), frames))
+                for f in futures:
+                    f.result()  # raises what a worker raised
+        finally:
+            _PROGRESS = None
+        return merge_datasets(load_dataset(path) for path in paths)
+
+
+def _collect_to_file(job: tuple, path: Path) -> None:
+    save_dataset(_collect_stream(*job, progress=_count), path, compress=False)
 
 
 def _count(done_in_stream: int) -> None:

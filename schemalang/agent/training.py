@@ -16,8 +16,6 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
-
 from schemalang import nodes as N
 from schemalang.agent.collect import (
     ACTIONS,
@@ -27,13 +25,13 @@ from schemalang.agent.collect import (
     collect_rows,
     vocabulary_of,
 )
+from schemalang.agent.dataset_file import load_dataset, save_dataset
 from schemalang.errors import InputError
-from schemalang.fileio import atomic_write_bytes, atomic_write_text, npz_bytes
+from schemalang.fileio import atomic_write_text
 from schemalang.parser import parse
 from schemalang.printer import dumps, schema_lines
 from schemalang.solver.learn import LearnConfig, Learner, program_header
 from schemalang.solver.rows import Dataset, Window
-from schemalang.solver.windows import WindowMatrix
 
 
 @dataclass(frozen=True)
@@ -57,66 +55,10 @@ def checkpoint_dir(output: Path) -> Path:
     return output.with_name(output.name + ".ckpt")
 
 
-def _save_dataset(ds: Dataset, path: Path) -> None:
-    lengths = np.array([len(b) for b in ds.bags], dtype=np.int64)
-    arrays = dict(
-        narrow_windows=ds.windows.narrow,
-        wide_windows=ds.windows.wide,
-        wide_row=ds.windows.wide_row,
-        actions=ds.actions,
-        outcome_row=ds.outcome_row,
-        outcome_type=ds.outcome_type,
-        outcome_count=ds.outcome_count,
-        type_attrs=ds.type_attrs,
-        window=np.array(_window_fields(ds.window)),
-        wide_attributes=ds.wide_attributes,
-        bag_rows=np.concatenate(ds.bags) if ds.bags else np.zeros(0, np.int64),
-        bag_lengths=lengths,
-        step_rewards=ds.step_rewards,
-        counts=np.array([ds.transitions, ds.occurrences, ds.excluded_steps]),
-    )
-    atomic_write_bytes(path, npz_bytes(arrays))
-
-
-def _window_fields(w: Window) -> list[int]:
-    return [w.radius, w.arm_x, w.arm_y, w.rows_reach, w.wide_x, w.wide_y]
-
-
-def _load_dataset(path: Path) -> Dataset:
-    with np.load(path) as data:
-        split = np.cumsum(data["bag_lengths"])[:-1]
-        transitions, occurrences, excluded = (int(x) for x in data["counts"])
-        window = Window(*(int(x) for x in data["window"]))
-        if "windows" in data:  # a checkpoint from before windows were stored in two parts
-            windows = WindowMatrix.from_full(data["windows"], window.narrow_size)
-        else:
-            windows = WindowMatrix(
-                data["narrow_windows"],
-                data["wide_windows"],
-                data["wide_row"],
-                len(window.offsets()[0]),
-            )
-        return Dataset(
-            windows=windows,
-            actions=data["actions"],
-            outcome_row=data["outcome_row"],
-            outcome_type=data["outcome_type"],
-            outcome_count=data["outcome_count"],
-            type_attrs=data["type_attrs"],
-            window=window,
-            wide_attributes=data["wide_attributes"],
-            bags=list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else [],
-            step_rewards=data["step_rewards"],
-            transitions=transitions,
-            occurrences=occurrences,
-            excluded_steps=excluded,
-        )
-
-
 def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> Dataset:
     """The job's rows: from the checkpoint if a killed run left them, else collected now."""
     if rows_path.exists():
-        return _load_dataset(rows_path)
+        return load_dataset(rows_path)
 
     def collected(done: int) -> None:
         if log:
@@ -133,7 +75,7 @@ def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> D
         progress=collected,
         workers=workers,
     )
-    _save_dataset(dataset, rows_path)
+    save_dataset(dataset, rows_path)
     return dataset
 
 
