@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from schemalang.solver.windows import WindowMatrix
 
+VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``values``
+
 
 class WindowFeatures:
     """Features of rows stored as windows of cell types (see :mod:`schemalang.solver.rows`)."""
@@ -55,12 +57,16 @@ class WindowFeatures:
         features = np.asarray(features, dtype=np.int64)
         action = self.is_action(features)
         k, a = self.split(np.where(action, 0, features))
-        types = self.windows.cells(rows, k)
         # one flat lookup in a (feature, type) table: fancy 2-D indexing is several times slower
         table = np.ascontiguousarray(self.type_attrs[:, a].T).ravel()
-        at = types.astype(np.intp)
-        at += np.arange(len(features)) * len(self.type_attrs)
-        out = table.take(at)
+        offsets = np.arange(len(features)) * len(self.type_attrs)
+        out = np.empty((len(rows), len(features)), dtype=bool)
+        # a block of rows at a time: the index arrays are 8 bytes an entry, the answer one
+        step = max(1, VALUES_BLOCK // max(len(features), 1))
+        for start in range(0, len(rows), step):
+            at = self.windows.cells(rows[start : start + step], k).astype(np.intp)
+            at += offsets
+            out[start : start + step] = table.take(at)
         if action.any():
             out[:, action] = self.actions[rows][:, None] == (
                 features[action] - self.n_cell_features
@@ -110,7 +116,8 @@ class _RareRows:
         self.rare = counts <= len(column) // share
         self.counts = np.where(self.rare, counts, 0)
         rows = np.flatnonzero(self.rare[column])
-        self.rows = rows[np.argsort(column[rows], kind="stable")]
+        dtype = np.int32 if len(column) < 2**31 else np.int64  # one index per worker: halved
+        self.rows = rows[np.argsort(column[rows], kind="stable")].astype(dtype)
         self.starts = np.concatenate([[0], np.cumsum(self.counts)])
 
     def rows_of(self, types: np.ndarray) -> np.ndarray | None:
