@@ -40,6 +40,7 @@ EPS = 1e-7
 # nearly always the rarest thing that moves (the ball rather than a brick pixel), so a schema
 # cannot fire on static scenery it never saw (measured: `empty` precision 0.55 -> 0.97 on Mini).
 ANCHOR_RARITY = 2.0
+PATTERN_BLOCK = 1 << 22  # entries of negatives x seed features read at a time
 FIRST_NEGATIVES = 200
 ADD_PER_ROUND = 500
 
@@ -243,9 +244,8 @@ def _fit(
     too_rare = positives.most_support(with_anchor) < positives.min_support
     if too_rare and last_seed:
         return TOO_RARE
-    near = features.rows_with(anchor, among=negative_rows)
-    missing_n = ~features.values(near, active)
-    if len(near) and (~missing_n.any(axis=1)).any():
+    missing_n = _missing_patterns(features, features.rows_with(anchor, among=negative_rows), active)
+    if len(missing_n) and (~missing_n.any(axis=1)).any():
         return None  # a negative has every feature of the seed: nothing separates them
     if too_rare:
         return TOO_RARE
@@ -272,9 +272,22 @@ def _fit(
         chosen = support[chosen]
     body = tuple(sorted(int(f) for f in active[chosen]))
     in_body = np.isin(active, body)
-    if len(near) and (~missing_n[:, in_body].any(axis=1)).any():
+    if len(missing_n) and (~missing_n[:, in_body].any(axis=1)).any():
         raise AssertionError("learned a schema with a false positive")  # cannot happen
     return body, with_anchor[~missing_p[:, in_body].any(axis=1)]
+
+
+def _missing_patterns(features, near: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """The distinct patterns of seed features the negatives ``near`` miss, in order of first
+    occurrence. Every use of the negatives (the LPs' rows, the checks) depends on these alone,
+    so a block of negatives at a time is read and folded in: a common anchor's negatives can
+    be a million rows, their distinct patterns a few thousand."""
+    step = max(1, PATTERN_BLOCK // max(len(active), 1))
+    patterns = np.zeros((0, len(active)), dtype=bool)
+    for start in range(0, len(near), step):
+        block = ~features.values(near[start : start + step], active)
+        patterns = unique_rows(np.concatenate([patterns, block]) if len(patterns) else block)
+    return patterns
 
 
 def _lp(
