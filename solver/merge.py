@@ -21,7 +21,7 @@ from schemalang.solver.rows import (
     count_keys,
     row_digests,
 )
-from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
+from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 
 _DIGEST = np.dtype([("high", "<u8"), ("low", "<u8")])  # sortable 128-bit digests
 
@@ -54,25 +54,32 @@ class _TypeTable:
 
 def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
     """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
-    read one at a time: only the rows they add are kept."""
+    read one at a time, and their windows copied into chunked buffers as they come: at the peak
+    the merged rows and one part are in memory, not every part and a copy of them."""
     parts = iter(parts)
     first = next(parts)
+    size, window, wide_attributes = first.windows.size, first.window, first.wide_attributes
     types = _TypeTable(first.type_attrs)
-    windows, wide_rows = [first.windows], len(first.windows.wide)
-    actions, bags = [first.actions], list(first.bags)
+    narrow = RowBuffer(first.windows.narrow_size)
+    wide = RowBuffer(size - first.windows.narrow_size)
+    wide_row, actions = RowBuffer(1, np.int64), RowBuffer(1, np.int64)
+    bags = list(first.bags)
     # the merged rows' digests, sorted, and the row id of each
     first_digests = row_digests(first.windows, first.actions).view(_DIGEST).ravel()
     digest_ids = np.argsort(first_digests, kind="stable")
     digests = first_digests[digest_ids]
-    n_rows = first.n_rows
+    del first_digests
+    narrow.append(first.windows.narrow)
+    wide.append(first.windows.wide)
+    wide_row.append(first.windows.wide_row)
+    actions.append(first.actions)
     keys = [first.outcome_row * TYPE_SPACE + first.outcome_type]
     counts = [first.outcome_count]
     step_rewards = [first.step_rewards]
     tallies = np.array([first.transitions, first.occurrences, first.excluded_steps])
     masked = first.masked_cells
-    merged_any = False
+    del first
     for part in parts:
-        merged_any = True
         remap = types.remap(part.type_attrs)
         local = part.windows
         part_digests = row_digests(local, part.actions, remap).view(_DIGEST).ravel()
@@ -80,20 +87,13 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         known = digests[at] == part_digests if len(digests) else np.zeros(local.n_rows, bool)
         ids = np.where(known, digest_ids[at] if len(digests) else 0, -1)
         new = np.flatnonzero(~known)
-        ids[new] = np.arange(n_rows, n_rows + len(new))
-        n_rows += len(new)
+        ids[new] = np.arange(narrow.n, narrow.n + len(new))
         sees = local.wide_row[new] >= 0
-        wide_row = np.full(len(new), -1, dtype=np.int64)
-        wide_row[sees] = np.arange(wide_rows, wide_rows + int(sees.sum()))
-        wide_rows += int(sees.sum())
-        windows.append(
-            WindowMatrix(
-                remap[local.narrow[new]],
-                remap[local.wide[local.wide_row[new][sees]]],
-                wide_row,
-                local.size,
-            )
-        )
+        new_wide_row = np.full(len(new), -1, dtype=np.int64)
+        new_wide_row[sees] = np.arange(wide.n, wide.n + int(sees.sum()))
+        narrow.append(remap[local.narrow[new]])
+        wide.append(remap[local.wide[local.wide_row[new][sees]]])
+        wide_row.append(new_wide_row)
         actions.append(part.actions[new])
         order = np.argsort(np.concatenate([digests, part_digests[new]]), kind="stable")
         digests = np.concatenate([digests, part_digests[new]])[order]
@@ -104,29 +104,23 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         step_rewards.append(part.step_rewards)
         tallies += [part.transitions, part.occurrences, part.excluded_steps]
         masked += part.masked_cells
-    if not merged_any:
-        return first
-    del part, local  # the last part's arrays, before the merged copy is made
+        del part, local  # before the next part is read
+    del digests, digest_ids
     merged_keys, merged_counts = count_keys(np.concatenate(keys), np.concatenate(counts))
     rows_of, types_of = np.divmod(merged_keys, TYPE_SPACE)
     return Dataset(
-        windows=WindowMatrix(
-            np.concatenate([w.narrow for w in windows]),
-            np.concatenate([w.wide for w in windows]),
-            np.concatenate([w.wide_row for w in windows]),
-            first.windows.size,
-        ),
-        actions=np.concatenate(actions),
+        windows=WindowMatrix(narrow.array(), wide.array(), wide_row.array()[:, 0], size),
+        actions=actions.array()[:, 0],
         outcome_row=rows_of,
         outcome_type=types_of,
         outcome_count=merged_counts,
         type_attrs=types.matrix(),
-        window=first.window,
+        window=window,
         bags=bags,
         step_rewards=np.concatenate(step_rewards),
         transitions=int(tallies[0]),
         occurrences=int(tallies[1]),
         excluded_steps=int(tallies[2]),
         masked_cells=masked,
-        wide_attributes=first.wide_attributes,
+        wide_attributes=wide_attributes,
     )

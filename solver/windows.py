@@ -84,10 +84,14 @@ class RowBuffer:
     """A growing (rows, width) matrix filled in large fixed chunks, so that turning it into one
     array frees each chunk as soon as it is copied: the peak is one copy, not two."""
 
-    CHUNK_ROWS = 1 << 15
+    # Above glibc's largest mmap threshold (32 MB), so that a freed chunk goes back to the
+    # system rather than to the heap (measured: with 8 MB chunks a 100k-frame merge ended 0.7 GB
+    # higher); pages of a chunk are only backed once written.
+    CHUNK_BYTES = 64 << 20
 
     def __init__(self, width: int, dtype=np.uint16):
         self.width, self.dtype = width, np.dtype(dtype)
+        self.CHUNK_ROWS = max(1, self.CHUNK_BYTES // max(1, width * self.dtype.itemsize))
         self._done: np.ndarray | None = None  # rows already consolidated
         self._chunks: list[np.ndarray] = []
         self._fill = 0  # rows used in the last chunk
