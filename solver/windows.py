@@ -109,6 +109,14 @@ class RowBuffer:
             self.n += take
             block = block[take:]
 
+    def __getstate__(self) -> dict:
+        # the rows only: a chunk's unwritten tail would be pickled too
+        return {"width": self.width, "dtype": self.dtype.str, "rows": self.array()}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__init__(state["width"], np.dtype(state["dtype"]))
+        self._done, self.n = state["rows"], len(state["rows"])
+
     def array(self) -> np.ndarray:
         """All rows so far as one C-contiguous array (kept: later rows append after it)."""
         if not self._chunks:

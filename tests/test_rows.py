@@ -173,3 +173,17 @@ def test_collecting_in_parallel_gives_the_same_rows(monkeypatch):
     parallel = collect.collect_rows("mini", 700, 2, "explore", workers=2)
     _same_dataset(serial, parallel)
     assert serial.transitions + serial.excluded_steps == 700
+
+
+def test_a_row_buffer_pickles_its_rows_only_and_grows_on():
+    import pickle
+
+    from schemalang.solver.windows import RowBuffer
+
+    buffer = RowBuffer(3)
+    buffer.append(np.arange(12).reshape(4, 3))
+    data = pickle.dumps(buffer)
+    assert len(data) < 1000  # not the chunk's 64 MB
+    again = pickle.loads(data)
+    again.append(np.ones((2, 3)))
+    assert again.array().tolist() == np.arange(12).reshape(4, 3).tolist() + [[1, 1, 1]] * 2
