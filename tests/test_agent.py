@@ -283,6 +283,23 @@ def test_training_by_planning_resumes_to_the_same_model(tmp_path):
     assert not (tmp_path / "cut.schema.train").exists()
 
 
+def test_a_training_checkpoint_of_another_version_is_refused(tmp_path):
+    import json
+    import pickle
+    from dataclasses import asdict
+
+    from schemalang.agent.train import TrainJob, run_train
+    from schemalang.errors import InputError
+
+    job = TrainJob("mini", 500, 0, rounds=1, agent_share=0.2, horizon=12)
+    ckpt = tmp_path / "m.schema.train"
+    ckpt.mkdir()
+    (ckpt / "job.json").write_text(json.dumps(asdict(job)))
+    (ckpt / "state.pkl").write_bytes(pickle.dumps({"round": 1, "store": None, "history": []}))
+    with pytest.raises(InputError, match="another version"):
+        run_train(job, tmp_path / "m.schema", resume=True, workers=1)
+
+
 # `schemalang learn mini --frames 100000 --seed 0 --deterministic --policy mixed`, gzipped
 LEARNED = Path(__file__).resolve().parent / "data" / "mini-100k-mixed.schema.gz"
 

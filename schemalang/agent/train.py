@@ -27,6 +27,8 @@ from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_bytes, atomic_write_text
 from schemalang.solver.rows import RowStore
 
+STATE_FORMAT = 2  # of the pickled checkpoint: 2 since rows are kept as a WindowMatrix's parts
+
 
 @dataclass(frozen=True)
 class TrainJob:
@@ -66,9 +68,14 @@ def run_train(
     vocabulary = vocabulary_of(job.env)
     if state_path.exists():
         state = pickle.loads(state_path.read_bytes())
+        if state.get("format") != STATE_FORMAT:
+            raise InputError(
+                f"{ckpt}: checkpoint written by another version of schemalang; "
+                "remove it or drop --resume"
+            )
     else:
         store = new_row_store(vocabulary)
-        state = {"round": 0, "store": store, "history": []}
+        state = {"format": STATE_FORMAT, "round": 0, "store": store, "history": []}
     plan = job.round_frames()
     done_frames = sum(plan[: state["round"]])
     for r in range(state["round"], len(plan)):
