@@ -30,6 +30,13 @@ def check_program(program: N.Program, path: str = "<string>", text: str = "") ->
     if outside is not None:
         for ref in outside.attributes:
             _check_ref(ref, attributes, families, report)
+    absence = _single(program, N.AbsenceDecl, "absence", report)
+    absent_key = None
+    if absence is not None and _check_ref(absence.attribute, attributes, families, report):
+        absent_key = absence.attribute.key
+    for ref in absence.of if absence is not None else ():
+        if _check_ref(ref, attributes, families, report) and ref.key == absent_key:
+            report.error(ref.pos, f"{absent_key} cannot be its own absence's member")
     names: dict[str, N.Schema] = {}
     for schema in program.schemas:
         if schema.name in names:
@@ -39,6 +46,13 @@ def check_program(program: N.Program, path: str = "<string>", text: str = "") ->
         else:
             names[schema.name] = schema
         _check_schema(schema, attributes, families, actions, rewards, radius, report)
+        head = schema.head
+        if absent_key is not None and isinstance(head, N.CellHead) and head.ref.key == absent_key:
+            report.error(
+                head.pos,
+                f"{absent_key} is the absence attribute: the network computes it from the "
+                "others, so no schema may set it",
+            )
     report.diagnostics.sort(key=lambda d: (d.line, d.column))
     return report.diagnostics
 

@@ -6,6 +6,10 @@ For attribute ``a`` at cell ``c``::
     r(t+1)    = OR over cells c of OR_{s in Reward(r)} s(c, t)
     s(c, t)   = AND of its literals "b at c + offset" (and "action = k" if it names one)
 
+except the program's ``absence`` attribute (``empty``), which no schema sets: it holds at t+1
+exactly where none of its members does, ``e(c, t+1) = NOT OR_{a in members} a(c, t+1)`` (the
+members are every other attribute unless the declaration lists them).
+
 A state is a boolean array ``state[attribute, row, col]`` with row 0 at the top (the vision
 system's layout); a literal offset (dx, dy) has y pointing up, so it reads ``row - dy, col + dx``.
 Cells beyond the screen read as the program's ``outside`` attributes. This module is the single
@@ -59,6 +63,15 @@ class Network:
         self.outside = np.zeros(n_attr, dtype=bool)
         for key in program.outside():
             self.outside[attribute(key, "outside")] = True
+        absence = program.absence()
+        self.absence: int | None = attribute(absence, "absence") if absence else None
+        # the attributes whose presence rules the absence attribute out
+        members = [attribute(key, "absence") for key in program.absence_of()]
+        self.present = np.array(
+            members or [a for a in range(n_attr) if a != self.absence], dtype=np.int64
+        )
+        self.absence_member = np.zeros(n_attr, dtype=bool)
+        self.absence_member[self.present] = self.absence is not None
         schemas = program.schemas
         self.schemas: tuple[N.Schema, ...] = tuple(schemas)
         self.schema_names = tuple(s.name for s in schemas)
@@ -89,6 +102,11 @@ class Network:
                 kind = ACTIVATE if head.activate else DEACTIVATE
                 self.head_kind[k] = kind
                 self.head_index[k] = attribute(head.ref.key, f"schema {schema.name}")
+                if self.head_index[k] == self.absence:
+                    raise InputError(
+                        f"schema {schema.name}: {absence} is the absence attribute; "
+                        "no schema may set it"
+                    )
         self.n_literals = (self.lit_attr < n_attr).sum(axis=1)
 
     # ------------------------------------------------------------------ evaluation
@@ -187,6 +205,8 @@ class Network:
         next_state[head[de], firing.row[de], firing.col[de]] = False
         act = kind == ACTIVATE  # after the deactivations: an activation wins
         next_state[head[act], firing.row[act], firing.col[act]] = True
+        if self.absence is not None:
+            next_state[self.absence] = ~next_state[self.present].any(axis=0)
         rewards = np.zeros(len(self.rewards), dtype=bool)
         rewards[head[kind == REWARD]] = True
         return next_state, rewards
@@ -221,6 +241,22 @@ class Network:
             (self.schema_names[s], (int(r), int(c)))
             for s, r, c in zip(firing.schema[keep], firing.row[keep], firing.col[keep], strict=True)
         ]
+
+    def absent_at(self, flat: np.ndarray, cells: np.ndarray, n_cells: int) -> np.ndarray:
+        """The absence attribute's value at ``cells`` of the flat state ``flat``: none of its
+        members is true there."""
+        return ~flat[self.present[:, None] * n_cells + cells[None, :]].any(axis=0)
+
+    def absence_mismatches(self, flat: np.ndarray, n_cells: int) -> np.ndarray:
+        """The cells where the absence attribute of ``flat`` is not what the others make it
+        (none in a state the vision system saw): the first step sets them right everywhere,
+        later steps only where something changed."""
+        if self.absence is None:
+            return np.zeros(0, dtype=np.int64)
+        cells = np.arange(n_cells)
+        return np.flatnonzero(
+            flat[self.absence * n_cells + cells] != self.absent_at(flat, cells, n_cells)
+        )
 
     def _check_state(self, state: np.ndarray) -> None:
         if (

@@ -234,7 +234,19 @@ class RadiusDecl:
     end_line: int = _end()
 
 
-Declaration = AttributeDecl | ActionDecl | RewardDecl | OutsideDecl | RadiusDecl
+@dataclass(frozen=True)
+class AbsenceDecl:
+    """The attribute that holds exactly where none of ``of`` does (every other attribute when
+    ``of`` is empty), such as ``empty``: the network computes it at t+1, so no schema sets it."""
+
+    attribute: AttributeRef
+    of: tuple[AttributeRef, ...] = ()
+    comments: Comments = Comments()
+    pos: Pos | None = _pos()
+    end_line: int = _end()
+
+
+Declaration = AttributeDecl | ActionDecl | RewardDecl | OutsideDecl | RadiusDecl | AbsenceDecl
 Item = Declaration | Schema
 
 
@@ -268,6 +280,15 @@ class Program:
 
     def outside(self) -> list[str]:
         return [a.key for i in self.items if isinstance(i, OutsideDecl) for a in i.attributes]
+
+    def absence(self) -> str | None:
+        found = [i.attribute.key for i in self.items if isinstance(i, AbsenceDecl)]
+        return found[0] if found else None
+
+    def absence_of(self) -> list[str]:
+        """The attributes whose presence rules the absence attribute out ([] = all others)."""
+        found = [i for i in self.items if isinstance(i, AbsenceDecl)]
+        return [a.key for a in found[0].of] if found else []
 
     def radius(self) -> int | None:
         radii = [i.radius for i in self.items if isinstance(i, RadiusDecl)]

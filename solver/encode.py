@@ -6,6 +6,7 @@ the actions are fixed (DESIGN §7):
     g  <-> AND(literals, action)            one binary per literal, one long clause
     st <-> x(t) AND NOT OR(P)               binaries, one long clause (x(t) may be constant true)
     x' <-> st OR OR(H)                      binaries, the explanatory frame axiom
+    e' <-> NOT OR(its members in its cell)  the absence attribute (``empty``)
     r  <-> OR(reward groundings)
     exactly one action per step
 
@@ -178,6 +179,8 @@ class Encoder:
         """Walk back from step ``latest``, marking and emitting every gate not yet emitted."""
         for t in range(latest, 0, -1):
             step = self.u.steps[t - 1]
+            absent = np.flatnonzero(need_x[t] & ~self._x_done[t] & (np.diff(step.a_ptr) > 0))
+            need_x[t][_members(step.a_ptr, step.a_idx, absent)[1]] = True  # the same layer
             x_new = np.flatnonzero(need_x[t] & ~self._x_done[t])
             if x_new.size:
                 _, p = _members(step.p_ptr, step.p_idx, x_new)
@@ -214,6 +217,9 @@ class Encoder:
         if not x.size:
             return
         step: Step = self.u.steps[t]
+        absent = np.diff(step.a_ptr)[x] > 0
+        self._emit_absence(t, x[absent])
+        x = x[~absent]
         x_var = self.u.layers[t + 1].var[x]
         stay = step.stay[x]
         prev_var = prev_vars(step, self.u.layers[t].var)[x]
@@ -233,3 +239,15 @@ class Encoder:
         self._emit_pairs(-stay[has_stay], x_var[has_stay])
         long_h = _padded(h_owner, h_var, x.size)
         self._emit_matrix(np.concatenate((-x_var[:, None], stay[:, None], long_h), axis=1))
+
+    def _emit_absence(self, t: int, x: np.ndarray) -> None:
+        """e' <-> NOT OR(its members' unknown entries in its cell), for layer t+1's ``x``."""
+        if not x.size:
+            return
+        step: Step = self.u.steps[t]
+        layer_var = self.u.layers[t + 1].var
+        e_var = layer_var[x]
+        owner, members = _members(step.a_ptr, step.a_idx, x)
+        self._emit_pairs(-e_var[owner], -layer_var[members])
+        long = _padded(owner, layer_var[members], x.size)
+        self._emit_matrix(np.concatenate((e_var[:, None], long), axis=1))

@@ -93,6 +93,7 @@ def rollout(
     firings = firings if firings is not None else Firings(network, state)
     kind, head = network.head_kind, network.head_index
     states, rewards = Trajectory(state), []
+    mismatched = network.absence_mismatches(flat, n_cells)
     for action in actions:
         a = network.action_id(action)
         schema, cell = np.divmod(firings.keys, n_cells)
@@ -107,6 +108,15 @@ def rollout(
         flat[off] = False
         flat[on] = True  # after the deactivations: an activation wins, as in predict
         changed = touched[flat[touched] != before]
+        if network.absence is not None and (changed.size or mismatched.size):
+            member = network.absence_member[changed // n_cells]
+            cells = unique(np.concatenate((changed[member] % n_cells, mismatched)))
+            mismatched = mismatched[:0]
+            entries = network.absence * n_cells + cells
+            absent = network.absent_at(flat, cells, n_cells)
+            turned = flat[entries] != absent
+            flat[entries] = absent
+            changed = unique(np.concatenate((changed, entries[turned])))
         reward = np.zeros(len(network.rewards), dtype=bool)
         reward[head[schema[k == REWARD]]] = True
         states.append_change(changed, flat[changed])

@@ -52,6 +52,10 @@ class Step:
     p_idx: np.ndarray
     h_ptr: np.ndarray
     h_idx: np.ndarray
+    # the absence attribute's entries: its members' unknown entries in the same cell, which
+    # it is the NOR of (CSR over layer t+1's entries; empty for every other entry)
+    a_ptr: np.ndarray
+    a_idx: np.ndarray
     # per reward: -1 constant false, -2 constant true, else its variable; and its groundings
     reward_var: np.ndarray
     reward_groundings: list[np.ndarray] = field(default_factory=list)
@@ -333,6 +337,8 @@ class Unrolled:
         self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int32)  # entry -> index in layer
         self._next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same, next layer
         self._flags = _Flags(n_attr * cells)
+        self._mismatched = network.absence_mismatches(self._must, cells)  # set right in step 1
+        self._cell_slot = np.full(cells, -1, dtype=np.int64)
         self._kept = 0
         self._naive_per_step = _naive_clauses_per_step(network, cells)
 
@@ -401,6 +407,10 @@ class Unrolled:
         deact_may_x = heads(g_schema, g_cell, DEACTIVATE)
         deact_must = heads(c_schema, c_cell, DEACTIVATE)
         candidates = unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
+        absence = network.absence
+        if absence is not None:  # its entries are computed from the others' below
+            absence_cells = candidates[candidates // cells == absence] - absence * cells
+            candidates = candidates[candidates // cells != absence]
         was_must = flat_must[candidates]
         was_may = was_must | (var_of[candidates] >= 0)
         is_act_must = flags.test(candidates, act_must)
@@ -409,7 +419,22 @@ class Unrolled:
         is_deact_may = is_deact_must | flags.test(candidates, deact_may_x)
         now_must = (was_must & ~is_deact_may) | is_act_must
         now_may = (was_may & ~is_deact_must) | is_act_may
-        next_unknown = candidates[now_may & ~now_must]
+        flat_must[candidates] = now_must
+        flat_may[candidates] = now_may
+        if absence is not None:
+            member = network.absence_member[candidates // cells]
+            more = (candidates[member] % cells, absence_cells, self._mismatched)
+            self._mismatched = self._mismatched[:0]
+            candidates, was_must, was_may, now_must, now_may = self._absence_step(
+                unique(np.concatenate(more)), candidates, was_must, was_may, now_must, now_may
+            )
+        unknown = now_may & ~now_must
+        next_unknown = candidates[unknown]
+        is_absence = (
+            next_unknown // cells == absence
+            if absence is not None
+            else np.zeros(next_unknown.size, dtype=bool)
+        )
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
         g_lits = lit_var[~certain]
@@ -421,9 +446,9 @@ class Unrolled:
         n_next = next_unknown.size
         x_var = np.arange(top + 1, top + 1 + n_next, dtype=np.int64)
         top += n_next
-        prev = var_of[next_unknown]
+        prev = np.where(is_absence, -1, var_of[next_unknown])
         prev_known = prev >= 0
-        prev_true = flat_must[next_unknown]
+        prev_true = was_must[unknown] & ~is_absence
         g_head = head[g_schema] * cells + g_cell
         g_kind = kind[g_schema]
         next_of[next_unknown] = np.arange(n_next)
@@ -436,6 +461,7 @@ class Unrolled:
         h_ptr, h_idx = _group(target[is_h], np.flatnonzero(is_h), n_next)
         n_p = np.diff(p_ptr)
         stay_const_false = ~(prev_known | prev_true) | flags.test(next_unknown, deact_must)
+        a_ptr, a_idx = self._absence_members(next_unknown, is_absence)
         needs_var = ~stay_const_false & ~(prev_known & (n_p == 0))
         stay = np.zeros(n_next, dtype=np.int64)
         stay[needs_var] = np.arange(top + 1, top + 1 + int(needs_var.sum()))
@@ -468,16 +494,55 @@ class Unrolled:
                 p_idx=p_idx,
                 h_ptr=h_ptr,
                 h_idx=h_idx,
+                a_ptr=a_ptr,
+                a_idx=a_idx,
                 reward_var=reward_var,
                 reward_groundings=reward_groundings,
             )
         )
         self.top = top
         var_of[layer.unknown] = -1
-        flat_must[candidates] = now_must
-        flat_may[candidates] = now_may
         firings.update(candidates[now_may != was_may], flat_may)
         self.layers.append(Layer(next_unknown, x_var))
+
+    def _absence_step(self, cells_at, candidates, was_must, was_may, now_must, now_may):
+        """The absence attribute at ``cells_at`` once the other entries of the next layer are
+        written: certainly true where no other entry may be true, possibly true where none
+        must be; merged into the (sorted) candidate arrays."""
+        network, cells = self.network, self.cells
+        entries = network.absence * cells + cells_at
+        e_was_must = self._must[entries]
+        e_was_may = e_was_must | (self._var_of[entries] >= 0)
+        e_now_must = network.absent_at(self._may, cells_at, cells)
+        e_now_may = network.absent_at(self._must, cells_at, cells)
+        self._must[entries], self._may[entries] = e_now_must, e_now_may
+        order = np.argsort(np.concatenate((candidates, entries)), kind="stable")
+        return tuple(
+            np.concatenate(pair)[order]
+            for pair in (
+                (candidates, entries),
+                (was_must, e_was_must),
+                (was_may, e_was_may),
+                (now_must, e_now_must),
+                (now_may, e_now_may),
+            )
+        )
+
+    def _absence_members(
+        self, next_unknown: np.ndarray, is_absence: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """CSR over the next layer's entries: for an absence entry, its members' unknown
+        entries in its cell (at least one: it is unknown only when some member may be true)."""
+        slot, cells = self._cell_slot, self.cells
+        where = np.flatnonzero(is_absence)
+        if not where.size:
+            return np.zeros(next_unknown.size + 1, dtype=np.int64), where
+        others = np.flatnonzero(self.network.absence_member[next_unknown // cells])
+        slot[next_unknown[where] % cells] = where
+        owner = slot[next_unknown[others] % cells]
+        slot[next_unknown[where] % cells] = -1
+        mine = owner >= 0
+        return _group(owner[mine], others[mine], next_unknown.size)
 
 
 def unroll(

@@ -196,8 +196,9 @@ def test_same_seed_gives_a_byte_identical_file(learned_model, tmp_path):
     result = run_learn_cli(*LEARN_ARGS, "-o", str(again), "--workers", "1")
     assert result.returncode == 0, result.stderr
     assert again.read_bytes() == learned_model.read_bytes()
-    program = schemalang.load(again)  # a valid, checked program
+    program = schemalang.load(again)  # a valid, checked program: none sets `empty`
     assert len(program.schemas) > 50
+    assert program.absence() == "empty"  # computed from the other attributes, not learned
     assert all(s.meta("support") is not None for s in program.schemas)
 
 

@@ -28,7 +28,9 @@ ACTIONS = ["noop", "left", "right"]
 
 
 @st.composite
-def problems(draw):
+def problems(draw, absence: bool | None = None):
+    """A random program, state and horizon; ``absence`` True: wall is the absence attribute
+    and a reward reads it (None: either)."""
     lines = []
     for k in range(draw(st.integers(1, 9))):
         body = {
@@ -43,6 +45,14 @@ def problems(draw):
         )
         lines.append(f"schema s{k}: {text} -> {head}")
     outside = draw(st.sampled_from(["", "outside wall\n", "outside a\n"]))
+    # wall is no schema's head: it may be the absence attribute, true where a and b are not
+    if absence is None:
+        absence = draw(st.booleans())
+    if absence:
+        outside += draw(st.sampled_from(["absence wall\n", "absence wall: a\n"]))
+        dx, dy = draw(st.integers(-1, 1)), draw(st.integers(-1, 1))
+        other = draw(st.sampled_from(["", " & a", " & b@(1,0)", " & right"]))
+        lines.append(f"schema w: wall@({dx},{dy}){other} -> reward r")
     program = parse(DECLS + outside + "\n".join(lines) + "\n")
     h, w = draw(st.integers(1, 3)), draw(st.integers(1, 4))
     bits = draw(st.lists(st.booleans(), min_size=3 * h * w, max_size=3 * h * w))
@@ -164,6 +174,43 @@ def test_earliest_reward_equals_brute_force(case, solver):
         _, pos, _ = rollout(network, state, result.actions)
         assert pos and pos[0] == result.step
         check_model_matches_rollout(problem, network, state, result.actions)
+
+
+@SETTINGS
+@given(problems(absence=True))
+def test_the_absence_attribute_is_planned_with_as_predict_computes_it(case):
+    program, state, horizon = case
+    network = compile_program(program)
+    firsts = [pos[0] for _, pos, _ in brute_force(network, state, horizon) if pos]
+    with Planner(network, horizon=horizon).problem(state) as problem:
+        result = problem.earliest()
+        assert result.step == (min(firsts) if firsts else None)
+        if firsts:
+            check_model_matches_rollout(problem, network, state, result.actions)
+
+
+def test_the_absence_attribute_is_the_nor_of_the_others():
+    text = (
+        "attribute a, b, wall\naction noop, left\nreward r = +1\nabsence wall\n"
+        "schema s0: a -> not a\nschema s1: a & left -> b\n"
+    )
+    state = np.zeros((3, 1, 2), dtype=bool)
+    state[0, 0, 1] = state[2, 0, 0] = True  # wall | a
+    for body, reachable in (("wall@(1,0)", True), ("wall@(1,0) & b@(1,0)", False)):
+        network = compile_program(parse(text + f"schema s2: {body} -> reward r\n"))
+        assert network.present.tolist() == [0, 1]  # every other attribute
+        with Planner(network, horizon=3).problem(state) as problem:
+            result = problem.earliest()
+        assert result.reachable is reachable, body
+        if reachable:  # a left makes b, and b rules wall out
+            assert result.step == 2 and result.actions[0] == "noop"
+    after, _ = network.predict(state, "left")
+    assert after[:, 0, 1].tolist() == [False, True, False]
+    assert after[:, 0, 0].tolist() == [False, False, True]
+    # with members listed, only they rule it out: b at cell 1 no longer does
+    network = compile_program(parse(text.replace("absence wall", "absence wall: a")))
+    after, _ = network.predict(state, "left")
+    assert after[:, 0, 1].tolist() == [False, True, True]
 
 
 @SETTINGS
