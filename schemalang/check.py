@@ -30,13 +30,7 @@ def check_program(program: N.Program, path: str = "<string>", text: str = "") ->
     if outside is not None:
         for ref in outside.attributes:
             _check_ref(ref, attributes, families, report)
-    absence = _single(program, N.AbsenceDecl, "absence", report)
-    absent_key = None
-    if absence is not None and _check_ref(absence.attribute, attributes, families, report):
-        absent_key = absence.attribute.key
-    for ref in absence.of if absence is not None else ():
-        if _check_ref(ref, attributes, families, report) and ref.key == absent_key:
-            report.error(ref.pos, f"{absent_key} cannot be its own absence's member")
+    derived = _check_derived(program, attributes, families, report)
     names: dict[str, N.Schema] = {}
     for schema in program.schemas:
         if schema.name in names:
@@ -47,14 +41,39 @@ def check_program(program: N.Program, path: str = "<string>", text: str = "") ->
             names[schema.name] = schema
         _check_schema(schema, attributes, families, actions, rewards, radius, report)
         head = schema.head
-        if absent_key is not None and isinstance(head, N.CellHead) and head.ref.key == absent_key:
+        if isinstance(head, N.CellHead) and head.ref.key in derived:
             report.error(
                 head.pos,
-                f"{absent_key} is the absence attribute: the network computes it from the "
-                "others, so no schema may set it",
+                f"{head.ref.key} is derived ({derived[head.ref.key]}): the network computes it, "
+                "so no schema may set it",
             )
     report.diagnostics.sort(key=lambda d: (d.line, d.column))
     return report.diagnostics
+
+
+def _check_derived(program: N.Program, attributes, families, report: _Report) -> dict[str, str]:
+    """The derived attributes (attribute -> kind); a member may not be derived itself."""
+    decls = [i for i in program.items if isinstance(i, N.DerivedDecl)]
+    derived: dict[str, str] = {}
+    for decl in decls:
+        key = decl.attribute.key
+        if key in derived:
+            report.error(decl.pos, f"{key} is derived twice")
+        elif _check_ref(decl.attribute, attributes, families, report):
+            derived[key] = decl.kind
+        if decl.kind == "presence" and not decl.of:
+            report.error(decl.pos, f"'presence {key}' needs its members: presence {key}: a, b")
+    for decl in decls:
+        for pattern in decl.of:
+            for member in pattern.keys():  # noqa: SIM118 (a method, not a dict)
+                name, index = N.split_key(member)
+                ref = N.AttributeRef(name, index, pattern.pos, pattern.end_line)
+                if not _check_ref(ref, attributes, families, report):
+                    break
+                if member in derived:
+                    report.error(pattern.pos, f"{member} is derived: it cannot be a member")
+                    break
+    return derived
 
 
 def _single(program: N.Program, kind: type, word: str, report: _Report):

@@ -6,9 +6,10 @@ For attribute ``a`` at cell ``c``::
     r(t+1)    = OR over cells c of OR_{s in Reward(r)} s(c, t)
     s(c, t)   = AND of its literals "b at c + offset" (and "action = k" if it names one)
 
-except the program's ``absence`` attribute (``empty``), which no schema sets: it holds at t+1
-exactly where none of its members does, ``e(c, t+1) = NOT OR_{a in members} a(c, t+1)`` (the
-members are every other attribute unless the declaration lists them).
+except the program's derived attributes, which no schema sets: ``presence p: m...`` is
+``p(c, t+1) = OR_{a in m} a(c, t+1)`` (``brick_pixel``, any brick part) and ``absence e: m...``
+is ``e(c, t+1) = NOT OR_{a in m} a(c, t+1)`` (``empty``; with no members listed, every attribute
+that is not derived).
 
 A state is a boolean array ``state[attribute, row, col]`` with row 0 at the top (the vision
 system's layout); a literal offset (dx, dy) has y pointing up, so it reads ``row - dy, col + dx``.
@@ -27,6 +28,21 @@ from schemalang import nodes as N
 from schemalang.errors import InputError
 
 ACTIVATE, DEACTIVATE, REWARD = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Derived:
+    """A derived attribute: true where any member is (presence) or where none is (absence)."""
+
+    attribute: int
+    negated: bool  # absence
+    members: np.ndarray  # attribute ids
+    member_mask: np.ndarray  # bool per attribute
+
+    def at(self, flat: np.ndarray, cells: np.ndarray, n_cells: int) -> np.ndarray:
+        """Its value at ``cells`` given the members' values in the flat state ``flat``."""
+        held = flat[self.members[:, None] * n_cells + cells[None, :]].any(axis=0)
+        return ~held if self.negated else held
 
 
 @dataclass(frozen=True)
@@ -63,15 +79,16 @@ class Network:
         self.outside = np.zeros(n_attr, dtype=bool)
         for key in program.outside():
             self.outside[attribute(key, "outside")] = True
-        absence = program.absence()
-        self.absence: int | None = attribute(absence, "absence") if absence else None
-        # the attributes whose presence rules the absence attribute out
-        members = [attribute(key, "absence") for key in program.absence_of()]
-        self.present = np.array(
-            members or [a for a in range(n_attr) if a != self.absence], dtype=np.int64
-        )
-        self.absence_member = np.zeros(n_attr, dtype=bool)
-        self.absence_member[self.present] = self.absence is not None
+        declared = [(kind, attribute(key, kind), keys) for kind, key, keys in program.derived()]
+        self.is_derived = np.zeros(n_attr, dtype=bool)
+        self.is_derived[[a for _, a, _ in declared]] = True
+        self.derived: tuple[Derived, ...] = ()
+        for kind, a, keys in declared:
+            members = [attribute(k, kind) for k in keys] or np.flatnonzero(~self.is_derived)
+            mask = np.zeros(n_attr, dtype=bool)
+            mask[members] = True
+            ids = np.flatnonzero(mask)
+            self.derived += (Derived(a, kind == "absence", ids, mask),)
         schemas = program.schemas
         self.schemas: tuple[N.Schema, ...] = tuple(schemas)
         self.schema_names = tuple(s.name for s in schemas)
@@ -102,10 +119,9 @@ class Network:
                 kind = ACTIVATE if head.activate else DEACTIVATE
                 self.head_kind[k] = kind
                 self.head_index[k] = attribute(head.ref.key, f"schema {schema.name}")
-                if self.head_index[k] == self.absence:
+                if self.is_derived[self.head_index[k]]:
                     raise InputError(
-                        f"schema {schema.name}: {absence} is the absence attribute; "
-                        "no schema may set it"
+                        f"schema {schema.name}: {head.ref.key} is derived; no schema may set it"
                     )
         self.n_literals = (self.lit_attr < n_attr).sum(axis=1)
 
@@ -205,8 +221,9 @@ class Network:
         next_state[head[de], firing.row[de], firing.col[de]] = False
         act = kind == ACTIVATE  # after the deactivations: an activation wins
         next_state[head[act], firing.row[act], firing.col[act]] = True
-        if self.absence is not None:
-            next_state[self.absence] = ~next_state[self.present].any(axis=0)
+        for d in self.derived:
+            held = next_state[d.members].any(axis=0)
+            next_state[d.attribute] = ~held if d.negated else held
         rewards = np.zeros(len(self.rewards), dtype=bool)
         rewards[head[kind == REWARD]] = True
         return next_state, rewards
@@ -242,21 +259,15 @@ class Network:
             for s, r, c in zip(firing.schema[keep], firing.row[keep], firing.col[keep], strict=True)
         ]
 
-    def absent_at(self, flat: np.ndarray, cells: np.ndarray, n_cells: int) -> np.ndarray:
-        """The absence attribute's value at ``cells`` of the flat state ``flat``: none of its
-        members is true there."""
-        return ~flat[self.present[:, None] * n_cells + cells[None, :]].any(axis=0)
-
-    def absence_mismatches(self, flat: np.ndarray, n_cells: int) -> np.ndarray:
-        """The cells where the absence attribute of ``flat`` is not what the others make it
-        (none in a state the vision system saw): the first step sets them right everywhere,
-        later steps only where something changed."""
-        if self.absence is None:
-            return np.zeros(0, dtype=np.int64)
+    def derived_mismatches(self, flat: np.ndarray, n_cells: int) -> np.ndarray:
+        """The cells where a derived attribute of the flat state ``flat`` is not what its
+        members make it (none in a state the vision system saw): the first step sets them
+        right everywhere, later steps only where a member changed."""
         cells = np.arange(n_cells)
-        return np.flatnonzero(
-            flat[self.absence * n_cells + cells] != self.absent_at(flat, cells, n_cells)
-        )
+        wrong = np.zeros(n_cells, dtype=bool)
+        for d in self.derived:
+            wrong |= flat[d.attribute * n_cells + cells] != d.at(flat, cells, n_cells)
+        return np.flatnonzero(wrong)
 
     def _check_state(self, state: np.ndarray) -> None:
         if (

@@ -235,18 +235,21 @@ class RadiusDecl:
 
 
 @dataclass(frozen=True)
-class AbsenceDecl:
-    """The attribute that holds exactly where none of ``of`` does (every other attribute when
-    ``of`` is empty), such as ``empty``: the network computes it at t+1, so no schema sets it."""
+class DerivedDecl:
+    """An attribute the network computes at t+1 from its members in the same cell, so that no
+    schema sets it: ``absence e: ...`` holds exactly where none of them does (every attribute
+    that is not derived when none are listed), such as ``empty``; ``presence p: ...`` exactly
+    where any of them does, such as ``brick_pixel``."""
 
+    kind: str  # "absence" or "presence"
     attribute: AttributeRef
-    of: tuple[AttributeRef, ...] = ()
+    of: tuple[AttributePattern, ...] = ()
     comments: Comments = Comments()
     pos: Pos | None = _pos()
     end_line: int = _end()
 
 
-Declaration = AttributeDecl | ActionDecl | RewardDecl | OutsideDecl | RadiusDecl | AbsenceDecl
+Declaration = AttributeDecl | ActionDecl | RewardDecl | OutsideDecl | RadiusDecl | DerivedDecl
 Item = Declaration | Schema
 
 
@@ -281,14 +284,13 @@ class Program:
     def outside(self) -> list[str]:
         return [a.key for i in self.items if isinstance(i, OutsideDecl) for a in i.attributes]
 
-    def absence(self) -> str | None:
-        found = [i.attribute.key for i in self.items if isinstance(i, AbsenceDecl)]
-        return found[0] if found else None
-
-    def absence_of(self) -> list[str]:
-        """The attributes whose presence rules the absence attribute out ([] = all others)."""
-        found = [i for i in self.items if isinstance(i, AbsenceDecl)]
-        return [a.key for a in found[0].of] if found else []
+    def derived(self) -> list[tuple[str, str, list[str]]]:
+        """(kind, attribute, member attributes) of each derived attribute, in order."""
+        return [
+            (i.kind, i.attribute.key, [k for p in i.of for k in p.keys()])  # noqa: SIM118
+            for i in self.items
+            if isinstance(i, DerivedDecl)
+        ]
 
     def radius(self) -> int | None:
         radii = [i.radius for i in self.items if isinstance(i, RadiusDecl)]

@@ -17,7 +17,7 @@ from schemalang import nodes as N
 from schemalang.errors import Diagnostic, SchemaSyntaxError, diagnostic_at, source_lines
 from schemalang.grammar import grammar_text
 
-KEYWORDS = ("attribute", "action", "reward", "outside", "radius", "absence", "schema")
+KEYWORDS = ("attribute", "action", "reward", "outside", "radius", "absence", "presence", "schema")
 _ITEM_START = re.compile(r"^\s*(?:" + "|".join(KEYWORDS) + r")\b")
 
 TERMINAL_NAMES = {
@@ -27,6 +27,7 @@ TERMINAL_NAMES = {
     "OUTSIDE": "'outside'",
     "RADIUS": "'radius'",
     "ABSENCE": "'absence'",
+    "PRESENCE": "'presence'",
     "SCHEMA": "'schema'",
     "NOT": "'not'",
     "NONE": "'none'",
@@ -110,10 +111,10 @@ class _Builder(Transformer):
     def radius_decl(self, keyword, value):
         return N.RadiusDecl(int(value), pos=_pos(keyword), end_line=value.line)
 
-    def absence_decl(self, keyword, ref, *rest):
-        members = tuple(r for r in rest if isinstance(r, N.AttributeRef))
-        return N.AbsenceDecl(
-            ref, members, pos=_pos(keyword), end_line=_last_line((keyword, ref, *rest))
+    def derived_decl(self, keyword, ref, *rest):
+        members = tuple(p for p in rest if isinstance(p, N.AttributePattern))
+        return N.DerivedDecl(
+            str(keyword), ref, members, pos=_pos(keyword), end_line=_last_line((ref, *rest))
         )
 
     def attribute_ref(self, token):

@@ -96,9 +96,9 @@ def declaration_text(item: N.Declaration) -> str:
         return "outside " + (", ".join(a.key for a in item.attributes) or "none")
     if isinstance(item, N.RadiusDecl):
         return f"radius {item.radius}"
-    if isinstance(item, N.AbsenceDecl):
-        members = ", ".join(a.key for a in item.of)
-        return f"absence {item.attribute.key}" + (f": {members}" if members else "")
+    if isinstance(item, N.DerivedDecl):
+        members = ", ".join(_pattern_text(p) for p in item.of)
+        return f"{item.kind} {item.attribute.key}" + (f": {members}" if members else "")
     raise TypeError(f"not a declaration: {item!r}")
 
 

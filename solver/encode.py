@@ -6,7 +6,7 @@ the actions are fixed (DESIGN §7):
     g  <-> AND(literals, action)            one binary per literal, one long clause
     st <-> x(t) AND NOT OR(P)               binaries, one long clause (x(t) may be constant true)
     x' <-> st OR OR(H)                      binaries, the explanatory frame axiom
-    e' <-> NOT OR(its members in its cell)  the absence attribute (``empty``)
+    d' <-> OR(its members in its cell)      a derived attribute; NOT OR for an absence
     r  <-> OR(reward groundings)
     exactly one action per step
 
@@ -179,8 +179,8 @@ class Encoder:
         """Walk back from step ``latest``, marking and emitting every gate not yet emitted."""
         for t in range(latest, 0, -1):
             step = self.u.steps[t - 1]
-            absent = np.flatnonzero(need_x[t] & ~self._x_done[t] & (np.diff(step.a_ptr) > 0))
-            need_x[t][_members(step.a_ptr, step.a_idx, absent)[1]] = True  # the same layer
+            derived = np.flatnonzero(need_x[t] & ~self._x_done[t] & (np.diff(step.a_ptr) > 0))
+            need_x[t][_members(step.a_ptr, step.a_idx, derived)[1]] = True  # the same layer
             x_new = np.flatnonzero(need_x[t] & ~self._x_done[t])
             if x_new.size:
                 _, p = _members(step.p_ptr, step.p_idx, x_new)
@@ -217,9 +217,9 @@ class Encoder:
         if not x.size:
             return
         step: Step = self.u.steps[t]
-        absent = np.diff(step.a_ptr)[x] > 0
-        self._emit_absence(t, x[absent])
-        x = x[~absent]
+        derived = np.diff(step.a_ptr)[x] > 0
+        self._emit_derived(t, x[derived])
+        x = x[~derived]
         x_var = self.u.layers[t + 1].var[x]
         stay = step.stay[x]
         prev_var = prev_vars(step, self.u.layers[t].var)[x]
@@ -240,14 +240,18 @@ class Encoder:
         long_h = _padded(h_owner, h_var, x.size)
         self._emit_matrix(np.concatenate((-x_var[:, None], stay[:, None], long_h), axis=1))
 
-    def _emit_absence(self, t: int, x: np.ndarray) -> None:
-        """e' <-> NOT OR(its members' unknown entries in its cell), for layer t+1's ``x``."""
+    def _emit_derived(self, t: int, x: np.ndarray) -> None:
+        """d' <-> OR(its members' unknown entries in its cell) (NOT OR for an absence), for
+        layer t+1's derived entries ``x``."""
         if not x.size:
             return
         step: Step = self.u.steps[t]
-        layer_var = self.u.layers[t + 1].var
-        e_var = layer_var[x]
+        layer = self.u.layers[t + 1]
+        negated = np.zeros(len(self.u.network.attributes), dtype=bool)
+        negated[[d.attribute for d in self.u.network.derived if d.negated]] = True
+        # signed so that the gate reads d <-> OR(members): an absence's d is the negation
+        d_var = np.where(negated[layer.unknown[x] // self.u.cells], -1, 1) * layer.var[x]
         owner, members = _members(step.a_ptr, step.a_idx, x)
-        self._emit_pairs(-e_var[owner], -layer_var[members])
-        long = _padded(owner, layer_var[members], x.size)
-        self._emit_matrix(np.concatenate((e_var[:, None], long), axis=1))
+        self._emit_pairs(d_var[owner], -layer.var[members])
+        long = _padded(owner, layer.var[members], x.size)
+        self._emit_matrix(np.concatenate((-d_var[:, None], long), axis=1))

@@ -69,15 +69,15 @@ class Learner:
         vocabulary: Sequence[str],
         actions: Sequence[str],
         config: LearnConfig = LearnConfig(),
-        absence: str | None = None,
+        derived: Sequence[str] = (),
     ):
-        """``absence``: the attribute that holds exactly where no other does (``empty``); the
-        network computes it, so it is not learned (and the program declares it)."""
+        """``derived``: attributes the network computes from others of the cell (``empty``,
+        ``brick_pixel``; the program declares them), so they are not learned."""
         self.dataset = dataset
         self.vocabulary = list(vocabulary)
         self.actions = list(actions)
         self.config = config
-        self.absence = absence
+        self.derived = tuple(derived)
         self.features = WindowFeatures(
             dataset.windows,
             dataset.actions,
@@ -144,11 +144,11 @@ class Learner:
     # ---------------------------------------------------------------- attribute targets
     def changing_attributes(self) -> list[int]:
         """Attributes whose value at t+1 ever differs from t (the others need no schema),
-        the absence attribute aside."""
+        derived attributes aside."""
         ds = self.dataset
         out = []
         for a in range(len(self.vocabulary)):
-            if self.vocabulary[a] == self.absence:
+            if self.vocabulary[a] in self.derived:
                 continue
             label, clear, _ = ds.labels(a)
             if (label[clear] != ds.current(a)[clear]).any():
@@ -255,17 +255,14 @@ def program_header(
     rewards: dict[str, int],
     outside: Sequence[str],
     radius: int,
-    absence: str | None = None,
-    absence_of: Sequence[str] = (),
+    derived: Sequence[N.DerivedDecl] = (),
 ) -> tuple[N.Item, ...]:
     """The declarations a learned program starts with."""
     items: list[N.Item] = [declare_attributes(vocabulary), N.ActionDecl(tuple(actions))]
     items += [N.RewardDecl(name, value) for name, value in rewards.items()]
     items.append(N.OutsideDecl(tuple(N.AttributeRef.of(k) for k in outside)))
     items.append(N.RadiusDecl(radius))
-    if absence is not None:
-        members = tuple(N.AttributeRef.of(k) for k in absence_of)
-        items.append(N.AbsenceDecl(N.AttributeRef.of(absence), members))
+    items += derived
     return tuple(items)
 
 
@@ -276,7 +273,7 @@ def learn_program(
     progress: Callable[[str], None] | None = None,
     finished: dict[str, list[N.Schema]] | None = None,
     on_target: Callable[[str, list[N.Schema], list[dict]], None] | None = None,
-    absence_of: Sequence[str] = (),
+    derived: Sequence[N.DerivedDecl] = (),
 ) -> tuple[N.Program, list[dict]]:
     """Learn every target; ``finished`` (from a checkpoint) holds targets already learned."""
     finished = dict(finished or {})
@@ -306,7 +303,6 @@ def learn_program(
         rewards,
         outside,
         learner.dataset.window.reach,
-        learner.absence,
-        absence_of,
+        derived,
     )
     return N.Program(header + tuple(schemas)), reports

@@ -279,7 +279,7 @@ class Problem:
             n_p = np.diff(step.p_ptr)
             total += int((own & (prev_var > 0)).sum()) + int(n_p[own].sum()) + int(own.sum())
             total += step.h_idx.size + int((step.stay > 0).sum()) + step.stay.size
-            total += step.a_idx.size  # an absence entry: a binary per member, one long clause
+            total += step.a_idx.size  # a derived entry: a binary per member, one long clause
             total += sum(g.size + 1 for g in step.reward_groundings if g.size)
         return total
 

@@ -93,7 +93,7 @@ def rollout(
     firings = firings if firings is not None else Firings(network, state)
     kind, head = network.head_kind, network.head_index
     states, rewards = Trajectory(state), []
-    mismatched = network.absence_mismatches(flat, n_cells)
+    mismatched = network.derived_mismatches(flat, n_cells)
     for action in actions:
         a = network.action_id(action)
         schema, cell = np.divmod(firings.keys, n_cells)
@@ -108,15 +108,17 @@ def rollout(
         flat[off] = False
         flat[on] = True  # after the deactivations: an activation wins, as in predict
         changed = touched[flat[touched] != before]
-        if network.absence is not None and (changed.size or mismatched.size):
-            member = network.absence_member[changed // n_cells]
+        derived = []
+        for d in network.derived:  # no member is derived: the order does not matter
+            member = d.member_mask[changed // n_cells]
             cells = unique(np.concatenate((changed[member] % n_cells, mismatched)))
-            mismatched = mismatched[:0]
-            entries = network.absence * n_cells + cells
-            absent = network.absent_at(flat, cells, n_cells)
-            turned = flat[entries] != absent
-            flat[entries] = absent
-            changed = unique(np.concatenate((changed, entries[turned])))
+            entries = d.attribute * n_cells + cells
+            value = d.at(flat, cells, n_cells)
+            derived.append(entries[flat[entries] != value])
+            flat[entries] = value
+        if derived:
+            changed = unique(np.concatenate((changed, *derived)))
+        mismatched = mismatched[:0]
         reward = np.zeros(len(network.rewards), dtype=bool)
         reward[head[schema[k == REWARD]]] = True
         states.append_change(changed, flat[changed])

@@ -52,8 +52,8 @@ class Step:
     p_idx: np.ndarray
     h_ptr: np.ndarray
     h_idx: np.ndarray
-    # the absence attribute's entries: its members' unknown entries in the same cell, which
-    # it is the NOR of (CSR over layer t+1's entries; empty for every other entry)
+    # a derived attribute's entries: its members' unknown entries in the same cell, which it
+    # is the OR (presence) or NOR (absence) of (CSR over layer t+1's entries; empty for others)
     a_ptr: np.ndarray
     a_idx: np.ndarray
     # per reward: -1 constant false, -2 constant true, else its variable; and its groundings
@@ -337,7 +337,7 @@ class Unrolled:
         self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int32)  # entry -> index in layer
         self._next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same, next layer
         self._flags = _Flags(n_attr * cells)
-        self._mismatched = network.absence_mismatches(self._must, cells)  # set right in step 1
+        self._mismatched = network.derived_mismatches(self._must, cells)  # set right in step 1
         self._cell_slot = np.full(cells, -1, dtype=np.int64)
         self._kept = 0
         self._naive_per_step = _naive_clauses_per_step(network, cells)
@@ -407,10 +407,8 @@ class Unrolled:
         deact_may_x = heads(g_schema, g_cell, DEACTIVATE)
         deact_must = heads(c_schema, c_cell, DEACTIVATE)
         candidates = unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
-        absence = network.absence
-        if absence is not None:  # its entries are computed from the others' below
-            absence_cells = candidates[candidates // cells == absence] - absence * cells
-            candidates = candidates[candidates // cells != absence]
+        derived_now = candidates[network.is_derived[candidates // cells]]
+        candidates = candidates[~network.is_derived[candidates // cells]]  # computed below
         was_must = flat_must[candidates]
         was_may = was_must | (var_of[candidates] >= 0)
         is_act_must = flags.test(candidates, act_must)
@@ -421,20 +419,13 @@ class Unrolled:
         now_may = (was_may & ~is_deact_must) | is_act_may
         flat_must[candidates] = now_must
         flat_may[candidates] = now_may
-        if absence is not None:
-            member = network.absence_member[candidates // cells]
-            more = (candidates[member] % cells, absence_cells, self._mismatched)
-            self._mismatched = self._mismatched[:0]
-            candidates, was_must, was_may, now_must, now_may = self._absence_step(
-                unique(np.concatenate(more)), candidates, was_must, was_may, now_must, now_may
+        if network.derived:
+            candidates, was_must, was_may, now_must, now_may = self._derived_step(
+                derived_now, candidates, was_must, was_may, now_must, now_may
             )
         unknown = now_may & ~now_must
         next_unknown = candidates[unknown]
-        is_absence = (
-            next_unknown // cells == absence
-            if absence is not None
-            else np.zeros(next_unknown.size, dtype=bool)
-        )
+        is_derived = network.is_derived[next_unknown // cells]
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
         g_lits = lit_var[~certain]
@@ -446,9 +437,9 @@ class Unrolled:
         n_next = next_unknown.size
         x_var = np.arange(top + 1, top + 1 + n_next, dtype=np.int64)
         top += n_next
-        prev = np.where(is_absence, -1, var_of[next_unknown])
+        prev = np.where(is_derived, -1, var_of[next_unknown])
         prev_known = prev >= 0
-        prev_true = was_must[unknown] & ~is_absence
+        prev_true = was_must[unknown] & ~is_derived
         g_head = head[g_schema] * cells + g_cell
         g_kind = kind[g_schema]
         next_of[next_unknown] = np.arange(n_next)
@@ -461,7 +452,7 @@ class Unrolled:
         h_ptr, h_idx = _group(target[is_h], np.flatnonzero(is_h), n_next)
         n_p = np.diff(p_ptr)
         stay_const_false = ~(prev_known | prev_true) | flags.test(next_unknown, deact_must)
-        a_ptr, a_idx = self._absence_members(next_unknown, is_absence)
+        a_ptr, a_idx = self._derived_members(next_unknown)
         needs_var = ~stay_const_false & ~(prev_known & (n_p == 0))
         stay = np.zeros(n_next, dtype=np.int64)
         stay[needs_var] = np.arange(top + 1, top + 1 + int(needs_var.sum()))
@@ -505,44 +496,49 @@ class Unrolled:
         firings.update(candidates[now_may != was_may], flat_may)
         self.layers.append(Layer(next_unknown, x_var))
 
-    def _absence_step(self, cells_at, candidates, was_must, was_may, now_must, now_may):
-        """The absence attribute at ``cells_at`` once the other entries of the next layer are
-        written: certainly true where no other entry may be true, possibly true where none
-        must be; merged into the (sorted) candidate arrays."""
+    def _derived_step(self, derived_now, candidates, was_must, was_may, now_must, now_may):
+        """The derived attributes once their members' next-layer entries are written, where a
+        member may have changed (and where the derived entry was unknown): a presence must be
+        true where a member must, may be where one may; an absence must be true where no
+        member may be, may be where none must. Merged into the (sorted) candidate arrays."""
         network, cells = self.network, self.cells
-        entries = network.absence * cells + cells_at
-        e_was_must = self._must[entries]
-        e_was_may = e_was_must | (self._var_of[entries] >= 0)
-        e_now_must = network.absent_at(self._may, cells_at, cells)
-        e_now_may = network.absent_at(self._must, cells_at, cells)
-        self._must[entries], self._may[entries] = e_now_must, e_now_may
-        order = np.argsort(np.concatenate((candidates, entries)), kind="stable")
-        return tuple(
-            np.concatenate(pair)[order]
-            for pair in (
-                (candidates, entries),
-                (was_must, e_was_must),
-                (was_may, e_was_may),
-                (now_must, e_now_must),
-                (now_may, e_now_may),
+        parts = [(candidates, was_must, was_may, now_must, now_may)]
+        for d in network.derived:
+            at = (
+                candidates[d.member_mask[candidates // cells]] % cells,
+                derived_now[derived_now // cells == d.attribute] % cells,
+                self._mismatched,
             )
-        )
+            cells_at = unique(np.concatenate(at))
+            entries = d.attribute * cells + cells_at
+            must, may = d.at(self._must, cells_at, cells), d.at(self._may, cells_at, cells)
+            if d.negated:
+                must, may = may, must
+            old_must = self._must[entries]
+            parts.append((entries, old_must, old_must | (self._var_of[entries] >= 0), must, may))
+            self._must[entries], self._may[entries] = must, may
+        self._mismatched = self._mismatched[:0]
+        merged = [np.concatenate(column) for column in zip(*parts, strict=True)]
+        order = np.argsort(merged[0], kind="stable")
+        return tuple(column[order] for column in merged)
 
-    def _absence_members(
-        self, next_unknown: np.ndarray, is_absence: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """CSR over the next layer's entries: for an absence entry, its members' unknown
-        entries in its cell (at least one: it is unknown only when some member may be true)."""
+    def _derived_members(self, next_unknown: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """CSR over the next layer's entries: for a derived entry, its members' unknown
+        entries in its cell (at least one: it is unknown only when some member is)."""
         slot, cells = self._cell_slot, self.cells
-        where = np.flatnonzero(is_absence)
-        if not where.size:
-            return np.zeros(next_unknown.size + 1, dtype=np.int64), where
-        others = np.flatnonzero(self.network.absence_member[next_unknown // cells])
-        slot[next_unknown[where] % cells] = where
-        owner = slot[next_unknown[others] % cells]
-        slot[next_unknown[where] % cells] = -1
-        mine = owner >= 0
-        return _group(owner[mine], others[mine], next_unknown.size)
+        attr, cell = np.divmod(next_unknown, cells)
+        owners, members = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+        for d in self.network.derived:
+            where = np.flatnonzero(attr == d.attribute)
+            if not where.size:
+                continue
+            others = np.flatnonzero(d.member_mask[attr])
+            slot[cell[where]] = where
+            owner = slot[cell[others]]
+            slot[cell[where]] = -1
+            owners.append(owner[owner >= 0])
+            members.append(others[owner >= 0])
+        return _group(np.concatenate(owners), np.concatenate(members), next_unknown.size)
 
 
 def unroll(

@@ -44,7 +44,8 @@ def test_all_features_are_understood():
     assert program.actions() == ["stay", "push"]
     assert program.rewards() == {"gain": 1, "loss": -2}
     assert program.outside() == ["wall"] and program.radius() == 2
-    assert program.absence() == "empty" and program.absence_of()[:2] == ["wall", "part[0,0]"]
+    ((kind, key, members),) = program.derived()
+    assert (kind, key, members[:3]) == ("absence", "empty", ["wall", "part[0,0]", "part[0,1]"])
     appear, vanish, pushed, paid, fined, wide = program.schemas
     assert dict(appear.metadata) == {
         "support": 12,
@@ -117,8 +118,10 @@ def programs(draw) -> N.Program:
     if draw(st.booleans()):
         decls.append(N.RadiusDecl(draw(st.integers(0, 5))))
     if draw(st.booleans()):
-        members = (N.AttributeRef(family, (0, 1)),) if draw(st.booleans()) else ()
-        decls.append(N.AbsenceDecl(N.AttributeRef(plain), members))
+        kind = draw(st.sampled_from(["absence", "presence"]))
+        members = (N.AttributePattern(family, (N.Dimension(0, 1), N.Dimension(1, 1))),)
+        members = members if kind == "presence" or draw(st.booleans()) else ()
+        decls.append(N.DerivedDecl(kind, N.AttributeRef(plain), members))
     comment = st.one_of(st.none(), st.from_regex(r"[ a-z0-9#,.()]{0,20}", fullmatch=True))
     keys = [plain] + [f"{family}[{i},{j}]" for i in (-1, 0, 1) for j in (0, 1, 2)]
     schemas = []
@@ -209,10 +212,12 @@ BASE = "attribute a, f[0..2]\naction go, wait\nreward r = +1\nradius 2\n"
         ("action a", 5, 8, "'a' is both an attribute and an action"),
         ("outside q", 5, 9, "unknown attribute 'q'"),
         ("absence q", 5, 9, "unknown attribute 'q'"),
-        ("absence a\nabsence a", 6, 1, "'absence' is declared twice"),
-        ("absence a\nschema s: a -> not a", 6, 16, "a is the absence attribute"),
+        ("absence a\npresence a: f[0]", 6, 1, "a is derived twice"),
+        ("absence a\nschema s: a -> not a", 6, 16, "a is derived (absence)"),
         ("absence a: f[0], q", 5, 18, "unknown attribute 'q'"),
-        ("absence a: f[1], a", 5, 18, "a cannot be its own absence's member"),
+        ("absence a: f[1], a", 5, 18, "a is derived: it cannot be a member"),
+        ("presence a", 5, 1, "'presence a' needs its members"),
+        ("presence a: f[0..5]", 5, 13, "f[3] is outside the declared range"),
     ],
 )
 def test_broken_inputs(source, line, column, message):

@@ -196,9 +196,13 @@ def test_same_seed_gives_a_byte_identical_file(learned_model, tmp_path):
     result = run_learn_cli(*LEARN_ARGS, "-o", str(again), "--workers", "1")
     assert result.returncode == 0, result.stderr
     assert again.read_bytes() == learned_model.read_bytes()
-    program = schemalang.load(again)  # a valid, checked program: none sets `empty`
+    program = schemalang.load(again)  # a valid, checked program: none sets a derived one
     assert len(program.schemas) > 50
-    assert program.absence() == "empty"  # computed from the other attributes, not learned
+    # computed from other attributes of the cell, not learned
+    assert [(kind, key) for kind, key, _ in program.derived()] == [
+        ("absence", "empty"),
+        ("presence", "brick_pixel"),
+    ]
     assert all(s.meta("support") is not None for s in program.schemas)
 
 

@@ -28,9 +28,9 @@ ACTIONS = ["noop", "left", "right"]
 
 
 @st.composite
-def problems(draw, absence: bool | None = None):
-    """A random program, state and horizon; ``absence`` True: wall is the absence attribute
-    and a reward reads it (None: either)."""
+def problems(draw, derived: bool | None = None):
+    """A random program, state and horizon; ``derived`` True: wall is a derived attribute and
+    a reward reads it (None: either)."""
     lines = []
     for k in range(draw(st.integers(1, 9))):
         body = {
@@ -45,11 +45,17 @@ def problems(draw, absence: bool | None = None):
         )
         lines.append(f"schema s{k}: {text} -> {head}")
     outside = draw(st.sampled_from(["", "outside wall\n", "outside a\n"]))
-    # wall is no schema's head: it may be the absence attribute, true where a and b are not
-    if absence is None:
-        absence = draw(st.booleans())
-    if absence:
-        outside += draw(st.sampled_from(["absence wall\n", "absence wall: a\n"]))
+    # wall is no schema's head: it may be derived from a and b
+    if derived is None:
+        derived = draw(st.booleans())
+    if derived:
+        kinds = [
+            "absence wall\n",
+            "absence wall: a\n",
+            "presence wall: a, b\n",
+            "presence wall: b\n",
+        ]
+        outside += draw(st.sampled_from(kinds))
         dx, dy = draw(st.integers(-1, 1)), draw(st.integers(-1, 1))
         other = draw(st.sampled_from(["", " & a", " & b@(1,0)", " & right"]))
         lines.append(f"schema w: wall@({dx},{dy}){other} -> reward r")
@@ -177,8 +183,8 @@ def test_earliest_reward_equals_brute_force(case, solver):
 
 
 @SETTINGS
-@given(problems(absence=True))
-def test_the_absence_attribute_is_planned_with_as_predict_computes_it(case):
+@given(problems(derived=True))
+def test_a_derived_attribute_is_planned_with_as_predict_computes_it(case):
     program, state, horizon = case
     network = compile_program(program)
     firsts = [pos[0] for _, pos, _ in brute_force(network, state, horizon) if pos]
@@ -189,7 +195,7 @@ def test_the_absence_attribute_is_planned_with_as_predict_computes_it(case):
             check_model_matches_rollout(problem, network, state, result.actions)
 
 
-def test_the_absence_attribute_is_the_nor_of_the_others():
+def test_an_absence_is_the_nor_and_a_presence_the_or_of_its_members():
     text = (
         "attribute a, b, wall\naction noop, left\nreward r = +1\nabsence wall\n"
         "schema s0: a -> not a\nschema s1: a & left -> b\n"
@@ -198,7 +204,7 @@ def test_the_absence_attribute_is_the_nor_of_the_others():
     state[0, 0, 1] = state[2, 0, 0] = True  # wall | a
     for body, reachable in (("wall@(1,0)", True), ("wall@(1,0) & b@(1,0)", False)):
         network = compile_program(parse(text + f"schema s2: {body} -> reward r\n"))
-        assert network.present.tolist() == [0, 1]  # every other attribute
+        assert network.derived[0].members.tolist() == [0, 1]  # every other attribute
         with Planner(network, horizon=3).problem(state) as problem:
             result = problem.earliest()
         assert result.reachable is reachable, body
@@ -211,6 +217,14 @@ def test_the_absence_attribute_is_the_nor_of_the_others():
     network = compile_program(parse(text.replace("absence wall", "absence wall: a")))
     after, _ = network.predict(state, "left")
     assert after[:, 0, 1].tolist() == [False, True, True]
+    network = compile_program(parse(text.replace("absence wall", "presence wall: b")))
+    after, _ = network.predict(state, "left")
+    assert after[:, 0, 1].tolist() == [False, True, True]
+    assert after[:, 0, 0].tolist() == [False, False, False]
+    text = text.replace("absence wall", "presence wall: b") + "schema s2: wall@(1,0) -> reward r\n"
+    with Planner(compile_program(parse(text)), horizon=3).problem(state) as problem:
+        result = problem.earliest()
+    assert result.step == 2 and result.actions[0] == "left"  # b, hence wall, at cell 1
 
 
 @SETTINGS

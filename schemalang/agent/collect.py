@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from schemalang import nodes as N
 from schemalang.agent.dataset_file import load_dataset, save_dataset
 from schemalang.envs import constants as C
 from schemalang.envs import make, resolve
@@ -22,10 +23,21 @@ from schemalang.solver.rows import Dataset, RowStore, Window
 ACTIONS = ("noop", "left", "right")
 REWARDS = {"positive": 1, "negative": -1}
 OUTSIDE = ("wall",)
-# ``empty`` holds exactly where no object is, and every object pixel but the floor's has a
-# colour: the network computes it from those few (cheap to plan with), it is not learned
-ABSENCE = "empty"
-ABSENCE_OF = ("floor", *C.PALETTE)
+# Computed by the network from other attributes of the cell, not learned: ``empty`` holds
+# exactly where no object is, and every object pixel but the floor's has a colour, so those few
+# decide it (cheap to plan with); ``brick_pixel`` holds exactly where a brick part does.
+DERIVED = (
+    N.DerivedDecl(
+        "absence",
+        N.AttributeRef.of("empty"),
+        tuple(N.AttributePattern(key) for key in ("floor", *C.PALETTE)),
+    ),
+    N.DerivedDecl(
+        "presence",
+        N.AttributeRef.of("brick_pixel"),
+        (N.AttributePattern("brick", tuple(N.Dimension(0, n - 1) for n in C.BRICK_SHAPE)),),
+    ),
+)
 # a 9 x 9 square plus the target's row out to 24 cells: a 23-px paddle's far end sees the wall;
 # a brick part sees 19 x 11, so that every part of an 8 x 4 brick sees a ball touching it
 DEFAULT_WINDOW = Window(4, 24, 0, wide_x=9, wide_y=5)

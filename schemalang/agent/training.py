@@ -18,10 +18,9 @@ from pathlib import Path
 
 from schemalang import nodes as N
 from schemalang.agent.collect import (
-    ABSENCE,
-    ABSENCE_OF,
     ACTIONS,
     DEFAULT_WINDOW,
+    DERIVED,
     OUTSIDE,
     REWARDS,
     collect_rows,
@@ -124,7 +123,8 @@ def run_learn(
         dataset = _cached_or_collected(job, rows_path, log, workers)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
     config = LearnConfig(budget=job.budget, min_support=job.min_support)
-    learner = Learner(dataset, vocabulary, ACTIONS, config, absence=ABSENCE)
+    derived = [d.attribute.key for d in DERIVED]
+    learner = Learner(dataset, vocabulary, ACTIONS, config, derived=derived)
     units = [("attribute", a) for a in learner.changing_attributes()]
     units += [("reward", name) for name in REWARDS]
     names = [vocabulary[w] if k == "attribute" else f"reward {w}" for k, w in units]
@@ -159,9 +159,7 @@ def run_learn(
     for name in names:
         text = "\n".join(finished[name]["schemas"])
         schemas += parse(text, check=False).schemas if text else []
-    header = program_header(
-        vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach, ABSENCE, ABSENCE_OF
-    )
+    header = program_header(vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach, DERIVED)
     mode = "deterministic" if job.deterministic else "stochastic"
     default_comment = (
         f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
