@@ -7,10 +7,15 @@ values of a few features on a few rows at a time.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from schemalang.solver.windows import WindowMatrix
 
 VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``values``
+# bytes of per-cell rare-row indexes kept (each learning worker builds its own): at 100k frames
+# the anchors' cells would otherwise take ~600 MB per worker
+RARE_ROWS_BUDGET = 512 << 20
 
 
 class WindowFeatures:
@@ -35,7 +40,9 @@ class WindowFeatures:
         self.n_cell_features = self.window_size * self.n_attributes
         self.n_features = self.n_cell_features + n_actions
         self._totals: np.ndarray | None = None
-        self._rare: dict[int, _RareRows] = {}  # per window cell, built on first use
+        # per window cell, built on first use; the least recently used go past the budget
+        self._rare: OrderedDict[int, _RareRows] = OrderedDict()
+        self._rare_bytes = 0
         self._types_with = [np.flatnonzero(type_attrs[:, a]) for a in range(self.n_attributes)]
 
     def split(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,15 +87,23 @@ class WindowFeatures:
         if feature >= self.n_cell_features:
             return rows[self.actions[rows] == feature - self.n_cell_features]
         k, a = divmod(int(feature), self.n_attributes)
-        if k not in self._rare:
-            self._rare[k] = _RareRows(self.windows.column(k), len(self.type_attrs))
-        found = self._rare[k].rows_of(self._types_with[a])
+        found = self._rare_rows(k).rows_of(self._types_with[a])
         if found is None:  # a common feature: read the cell of every row
             return rows[self.type_attrs[self.windows.cells(rows, np.array([k]))[:, 0], a]]
         if among is None:
             return found
         at = np.minimum(np.searchsorted(rows, found), len(rows) - 1)
         return found[rows[at] == found] if len(rows) else rows
+
+    def _rare_rows(self, k: int) -> _RareRows:
+        index = self._rare.get(k)
+        if index is None:
+            index = self._rare[k] = _RareRows(self.windows.column(k), len(self.type_attrs))
+            self._rare_bytes += index.nbytes
+            while self._rare_bytes > RARE_ROWS_BUDGET and len(self._rare) > 1:
+                self._rare_bytes -= self._rare.popitem(last=False)[1].nbytes
+        self._rare.move_to_end(k)
+        return index
 
     def totals(self) -> np.ndarray:
         """How many rows have each feature (for choosing rare anchors)."""
@@ -119,6 +134,7 @@ class _RareRows:
         dtype = np.int32 if len(column) < 2**31 else np.int64  # one index per worker: halved
         self.rows = rows[np.argsort(column[rows], kind="stable")].astype(dtype)
         self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+        self.nbytes = self.rows.nbytes + self.counts.nbytes + self.starts.nbytes + self.rare.nbytes
 
     def rows_of(self, types: np.ndarray) -> np.ndarray | None:
         """Ascending rows whose type is one of ``types``; None if one of them is common."""

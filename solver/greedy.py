@@ -210,7 +210,13 @@ def _anchor(features, active: np.ndarray, positives: _Positives) -> tuple[int, n
     rows, weights = positives.rows, positives.weights
     denominator = (features.totals()[active].astype(np.float64) + 1.0) ** ANCHOR_RARITY
     if not positives.exact_sums:  # sums in another order could break a tie another way
-        coverage = weights @ features.values(rows, active)
+        # a block of features at a time: the product reads the whole block as float64
+        coverage = np.concatenate(
+            [
+                weights @ features.values(rows, active[start : start + ANCHOR_BLOCK])
+                for start in range(0, len(active), ANCHOR_BLOCK)
+            ]
+        )
         at = int(np.argmax(coverage / denominator))
         return at, np.flatnonzero(features.values(rows, active[at : at + 1])[:, 0])
     order = np.argsort(denominator, kind="stable")

@@ -187,11 +187,12 @@ class Learner:
         rewarded = np.flatnonzero(ds.step_rewards == sign)
         others = np.flatnonzero(ds.step_rewards != sign)
         bags = [ds.bags[i] for i in rewarded]
-        negatives = (
-            np.unique(np.concatenate([ds.bags[i] for i in others]))
-            if len(others)
-            else np.zeros(0, np.int64)
-        )
+        # every row of an unrewarded step, marked a few thousand steps at a time (one
+        # concatenation of all the bags is hundreds of megabytes at 100k frames)
+        negative = np.zeros(ds.n_rows, dtype=bool)
+        for start in range(0, len(others), 4096):
+            negative[np.concatenate([ds.bags[i] for i in others[start : start + 4096]])] = True
+        negatives = np.flatnonzero(negative)
         report = self._learn(f"reward {which}", None, np.ones(len(bags)), negatives, bags)
         report.schemas = [
             self._schema(f"{which}_{i + 1}", f"reward {which}", c) for i, c in enumerate(report.raw)

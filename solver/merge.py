@@ -52,6 +52,17 @@ class _TypeTable:
         return np.stack(self.rows)
 
 
+BLOCK_ROWS = 1 << 16  # rows renumbered and copied at a time
+
+
+def _append_rows(buffer: RowBuffer, source: np.ndarray, rows: np.ndarray, remap: np.ndarray):
+    """``remap[source[rows]]`` appended to ``buffer``, a block at a time: whole, the copy and
+    its renumbering are two temporaries the size of a part's windows (700 MB each at 100k
+    frames)."""
+    for start in range(0, len(rows), BLOCK_ROWS):
+        buffer.append(remap[source[rows[start : start + BLOCK_ROWS]]])
+
+
 def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
     """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
     read one at a time, and their windows copied into chunked buffers as they come: at the peak
@@ -91,8 +102,8 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         sees = local.wide_row[new] >= 0
         new_wide_row = np.full(len(new), -1, dtype=np.int64)
         new_wide_row[sees] = np.arange(wide.n, wide.n + int(sees.sum()))
-        narrow.append(remap[local.narrow[new]])
-        wide.append(remap[local.wide[local.wide_row[new][sees]]])
+        _append_rows(narrow, local.narrow, new, remap)
+        _append_rows(wide, local.wide, local.wide_row[new][sees], remap)
         wide_row.append(new_wide_row)
         actions.append(part.actions[new])
         order = np.argsort(np.concatenate([digests, part_digests[new]]), kind="stable")

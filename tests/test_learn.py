@@ -7,7 +7,8 @@ import time
 
 import numpy as np
 import pytest
-from schemalang.solver.features import DenseFeatures
+from schemalang.solver import features as features_module
+from schemalang.solver.features import DenseFeatures, WindowFeatures
 from schemalang.solver.greedy import ANCHOR_RARITY, _anchor, _Positives, holds, learn_conjunctions
 from schemalang.solver.learn import Learner
 from schemalang.solver.rows import RowStore, Window
@@ -81,8 +82,13 @@ def test_the_anchor_search_finds_the_best_ratio_and_the_first_on_ties(whole_weig
         assert np.array_equal(with_anchor, np.flatnonzero(present[:, at]))
 
 
-def test_window_features_read_the_cell_types_attributes(mini_learner):
+@pytest.mark.parametrize("budget", [None, 1])
+def test_window_features_read_the_cell_types_attributes(mini_learner, monkeypatch, budget):
     f = mini_learner.features
+    if budget is not None:  # every rare-row index evicted as soon as another is built
+        monkeypatch.setattr(features_module, "RARE_ROWS_BUDGET", budget)
+        ds = mini_learner.dataset
+        f = WindowFeatures(ds.windows, ds.actions, ds.type_attrs, len(ACTIONS))
     rng = np.random.default_rng(0)
     rows = np.sort(rng.choice(f.n_rows, 400, replace=False))
     # the features of a few rows (present: rare and common ones) and some absent ones
@@ -101,6 +107,7 @@ def test_window_features_read_the_cell_types_attributes(mini_learner):
         assert np.array_equal(got[:, j], everywhere[rows])
         assert np.array_equal(f.rows_with(feature, among=rows), rows[everywhere[rows]])
         assert np.array_equal(f.rows_with(feature), np.flatnonzero(everywhere))
+    assert budget is None or len(f._rare) == 1
 
 
 @pytest.fixture(scope="module")

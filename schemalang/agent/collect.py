@@ -139,7 +139,7 @@ def vocabulary_of(env_name: str) -> list[str]:
     return list(env.unwrapped.vocabulary.names)
 
 
-CHUNK_FRAMES = 50_000  # frames per independent stream when collecting in parallel
+CHUNK_FRAMES = 25_000  # frames per independent stream when collecting in parallel
 _PROGRESS = None  # frames done by all chunks: a shared counter the forked workers inherit
 
 
