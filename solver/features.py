@@ -14,8 +14,8 @@ from schemalang.solver.windows import WindowMatrix
 
 VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``values``
 # bytes of per-cell rare-row indexes kept (each learning worker builds its own): at 100k frames
-# the anchors' cells would otherwise take ~600 MB per worker
-RARE_ROWS_BUDGET = 512 << 20
+# the anchors' cells would otherwise take ~600 MB per worker (256 MB: 70 s more rebuilds at 100k)
+RARE_ROWS_BUDGET = 384 << 20
 
 
 class WindowFeatures:
