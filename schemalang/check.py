@@ -62,7 +62,7 @@ def _check_derived(program: N.Program, attributes, families, report: _Report) ->
         elif _check_ref(decl.attribute, attributes, families, report):
             derived[key] = decl.kind
         if decl.kind == "presence" and not decl.of:
-            report.error(decl.pos, f"'presence {key}' needs its members: presence {key}: a, b")
+            report.error(decl.pos, f"'presence {key}' needs its members: presence {key}: m1, m2")
     for decl in decls:
         for pattern in decl.of:
             for member in pattern.keys():  # noqa: SIM118 (a method, not a dict)
