@@ -221,9 +221,11 @@ class Network:
         next_state[head[de], firing.row[de], firing.col[de]] = False
         act = kind == ACTIVATE  # after the deactivations: an activation wins
         next_state[head[act], firing.row[act], firing.col[act]] = True
-        for d in self.derived:
-            held = next_state[d.members].any(axis=0)
-            next_state[d.attribute] = ~held if d.negated else held
+        cells = np.arange(next_state[0].size)
+        for d in self.derived:  # no member is derived: the order does not matter
+            next_state[d.attribute] = d.at(next_state.reshape(-1), cells, cells.size).reshape(
+                next_state.shape[1:]
+            )
         rewards = np.zeros(len(self.rewards), dtype=bool)
         rewards[head[kind == REWARD]] = True
         return next_state, rewards
