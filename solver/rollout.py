@@ -82,10 +82,13 @@ def rollout(
     state: np.ndarray,
     actions: Sequence[int | str],
     firings: Firings | None = None,
+    *,
+    until_reward: bool = False,
 ) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
-    updates) save evaluating every grounding of the first state."""
+    updates) save evaluating every grounding of the first state. With ``until_reward`` the
+    rollout ends after the first step with any reward."""
     network._check_state(state)
     shape = state.shape
     n_cells = shape[1] * shape[2]
@@ -123,5 +126,7 @@ def rollout(
         reward[head[schema[k == REWARD]]] = True
         states.append_change(changed, flat[changed])
         rewards.append(reward)
+        if until_reward and reward.any():
+            break
         firings.update(changed, flat)
     return states, rewards

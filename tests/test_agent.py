@@ -311,6 +311,26 @@ def learned_program():
     return schemalang.parse(gzip.decompress(LEARNED.read_bytes()).decode(), str(LEARNED))
 
 
+def test_aiming_beyond_the_horizon_gets_the_reward_it_promises(learned_program):
+    """A ball falling towards the paddle of Standard, its next brick out of the horizon's
+    reach: the agent aims — a plan to catch it where it flies soonest into a brick — and in
+    the real deterministic game the brick is hit at the step the model promised, past the
+    horizon; without aiming the agent plans no reward."""
+    network = schemalang.compile_program(learned_program, vocabulary_of("standard"))
+    env, state = observe_env("standard", seed=1, steps=180, deterministic=True)
+    plain = PlanningAgent(network, horizon=HORIZON, decision_budget=None)
+    plain.act(state)
+    assert plain.reward_due is None
+    agent = PlanningAgent(network, horizon=HORIZON, decision_budget=None, aim=130)
+    plan = [agent.act(state), *agent.plan]
+    promised = agent.reward_due + 1  # one action already taken
+    assert HORIZON < promised == len(plan) <= 130
+    game = deterministic_copy(env.unwrapped.engine)
+    rewards = [game.step(action)[0] for action in plan]
+    assert [t for t, r in enumerate(rewards, start=1) if r] == [promised]
+    assert rewards[-1] > 0
+
+
 def test_a_model_learned_on_mini_plans_like_the_oracle(learned_program):
     """Zero-shot: on states of four variants, the soonest reward the learned model plans for is
     the true engine's (breadth-first oracle), and the plan gets it in the real game."""

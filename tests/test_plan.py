@@ -118,6 +118,11 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
         s, r = network.predict(s, action)
         assert np.array_equal(states[t], s), f"state at step {t}"
         assert np.array_equal(rewards[t - 1], r), f"rewards at step {t}"
+    first = next((t for t, r in enumerate(rewards, start=1) if r.any()), len(actions))
+    cut_states, cut_rewards = incremental_rollout(network, state, actions, until_reward=True)
+    assert len(cut_rewards) == first and len(cut_states) == first + 1
+    assert all(np.array_equal(a, b) for a, b in zip(cut_rewards, rewards[:first], strict=False))
+    assert np.array_equal(cut_states[-1], states[first])
 
 
 @SETTINGS

@@ -18,7 +18,7 @@ import numpy as np
 
 from schemalang.network import Network
 from schemalang.solver.plan import Budget, Planner, Status
-from schemalang.solver.rollout import FiringsTracker, Trajectory
+from schemalang.solver.rollout import FiringsTracker, Trajectory, rollout
 from schemalang.solver.sat import DEFAULT_SOLVER
 from schemalang.solver.work import WorkBudget
 
@@ -30,6 +30,9 @@ class AgentStats:
     timeouts: int = 0
     plan_time: float = 0.0
     decision_times: list[float] = field(default_factory=list)
+
+
+AIM = 130  # steps a play aims ahead, beyond the horizon: a brick hit after the paddle's catch
 
 
 class PlanningAgent:
@@ -48,15 +51,19 @@ class PlanningAgent:
         wall_clock: bool = False,
         epsilon: float = 0.0,
         seed: int = 0,
+        aim: int = 0,
     ):
         """``decision_budget`` is in nominal seconds of work (:mod:`solver.work`), so that
         the same seed plays the same game on any machine under any load; with ``wall_clock``
-        it is in seconds of elapsed time instead (None: no budget)."""
+        it is in seconds of elapsed time instead (None: no budget). With ``aim`` (steps, 0:
+        off), a plan that reaches no reward within the horizon is replaced by a simple one
+        that the network foresees reaching one sooner, within ``aim`` steps (:meth:`_aimed`)."""
         self.network = network
         self.planner = Planner(network, horizon=horizon, solver=solver)
         self.decision_budget = decision_budget
         self.wall_clock = wall_clock
         self.epsilon = epsilon
+        self.aim = aim
         self.rng = np.random.default_rng(seed)
         self.positive = network.reward_values > 0
         self.negative = network.reward_values < 0
@@ -72,6 +79,16 @@ class PlanningAgent:
         self._goal_step: int | None = None  # actions until the planned reward
         self._penalty_ahead: list[bool] = []  # per step left in the plan: a penalty imagined
         self._replan_in: int | None = None  # frames until a scheduled look ahead
+
+    @property
+    def plan(self) -> tuple[int, ...]:
+        """The actions still planned, next first."""
+        return tuple(self._plan)
+
+    @property
+    def reward_due(self) -> int | None:
+        """Actions until the positive reward the plan is for (None: it avoids penalties)."""
+        return self._goal_step
 
     # ------------------------------------------------------------------ acting
     def act(self, state: np.ndarray) -> int:
@@ -141,6 +158,10 @@ class PlanningAgent:
             self._goal_step = None
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan = [0] * self.WAIT_AFTER_TIMEOUT
+        if self._goal_step is None and self.aim:
+            aimed = self._aimed(state, plan)
+            if aimed is not None:
+                plan, self._goal_step = aimed, len(aimed)
         states, rewards = self._imagine(state, plan)
         self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
         self._replan_in = None
@@ -153,6 +174,65 @@ class PlanningAgent:
         self._plan = plan
         self._imagined, self._imagined_at = states.head(len(plan)), 0
 
+    AIM_MOVES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 19, 22, 25, 29, 33)
+
+    def _aimed(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
+        """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
+        and of the plans "one action k times (``AIM_MOVES``), then idle", the one whose first
+        reward or penalty within ``aim`` steps is the soonest positive reward, as a plan up to
+        that reward, provided moving once less or once more gets a reward too; None if the
+        plan itself is as good or none gets there. Only tried where
+        the actions matter soon: where the plan, idling and the longest moves, played for a
+        horizon, meet different first rewards or penalties (a ball falling towards the paddle,
+        not one rising towards the bricks)."""
+        firings = self._tracker.at(state)
+        noop = self._noop
+        moves = [a for a in range(len(self.network.actions)) if a != noop]
+
+        def first_event(actions: list[int], limit: int) -> tuple[int, bool] | None:
+            """(step, positive) of the first reward or penalty of ``actions`` then idling."""
+            _, rewards = rollout(
+                self.network,
+                state,
+                actions + [noop] * (limit - len(actions)),
+                firings.copy(),
+                until_reward=True,
+            )
+            if not rewards or not rewards[-1].any():
+                return None
+            last = rewards[-1]
+            return len(rewards), bool(last[self.positive].any() and not last[self.negative].any())
+
+        longest, horizon = max(self.AIM_MOVES), self.planner.horizon
+        probes = {first_event([a] * longest, horizon) for a in [noop, *moves]}
+        if len(probes | {first_event(plan, horizon)}) == 1:
+            return None
+
+        def robust(action: int, k: int) -> bool:
+            """Whether moving once less and once more still gets a reward first: the paddle
+            may slip by a pixel, and a plan that only just works then fails."""
+            near = [[action] * (k - 1), [action] * (k + 1)] if k else [[a] for a in moves]
+            return all((event := first_event(n, self.aim)) and event[1] for n in near)
+
+        base = first_event(plan, self.aim) if len(plan) < self.aim else None
+        best = base[0] if base and base[1] else self.aim + 1
+        chosen = None
+        candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
+        for action, k in candidates:
+            if k >= best - 1:
+                continue
+            event = first_event([action] * k, best - 1)
+            if event and event[1] and robust(action, k):
+                best, chosen = event[0], [action] * k
+        if chosen is None:
+            return None
+        return chosen + [noop] * (best - len(chosen))
+
+    @property
+    def _noop(self) -> int:
+        names = self.network.actions
+        return names.index("noop") if "noop" in names else 0
+
     def _budget(self, share: float) -> Budget:
         """A share of the decision budget, in work unless the agent plays by the clock."""
         if self.decision_budget is None:
@@ -163,8 +243,7 @@ class PlanningAgent:
     def _imagine(self, state: np.ndarray, plan: list[int]):
         """The network's rollout of ``plan`` from ``state`` and then of idling for another
         horizon: states and rewards per step."""
-        names = self.network.actions
-        idle = [names.index("noop") if "noop" in names else 0] * self.planner.horizon
+        idle = [self._noop] * self.planner.horizon
         return self.planner.imagine(state, plan + idle, self._tracker.at(state))
 
     def _until_in_sight(self, n: int, rewards: list[np.ndarray]) -> int:

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import schemalang
+from schemalang.agent.agent import AIM
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
@@ -50,6 +51,7 @@ class Protocol:
     max_frames: int | None = None  # None: the paper's 2500 (1000 on HalfNegative)
     horizon: int = 40
     decision_budget: float = 1.0
+    aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
     policy: str = "explore"
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
@@ -113,6 +115,7 @@ def _play(protocol: Protocol, model: Path, variant: str, seed: int) -> tuple[lis
             max_frames=protocol.episode_frames(variant),
             horizon=protocol.horizon,
             decision_budget=protocol.decision_budget,
+            aim=protocol.aim,
         )
         scores.append(episode.score)
         frames, seconds = frames + episode.frames, seconds + episode.wall_time
@@ -227,7 +230,7 @@ def markdown_table(results: Results) -> str:
     lines = [
         training + f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
         f"horizon {p['horizon']}, {p['decision_budget']:g} nominal second(s) of work per "
-        "decision.",
+        "decision, " + (f"aiming up to {p['aim']} steps ahead." if p.get("aim") else "no aiming."),
         "",
         "| variant | schemalang (mean ± std over seeds) | paper (Schema Networks) | random | "
         "oracle planner |",

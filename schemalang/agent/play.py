@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemalang.agent.agent import PlanningAgent
+from schemalang.agent.agent import AIM, PlanningAgent
 from schemalang.envs import make, resolve
 from schemalang.envs.engine import BreakoutEngine
 from schemalang.network import Network
@@ -43,6 +43,7 @@ def play_episode(
     solver: str = "g4",
     decision_budget: float | None = 1.0,
     wall_clock: bool = False,
+    aim: int = AIM,
     on_frame: Callable[[np.ndarray], None] | None = None,
     watch: Callable[[BreakoutEngine, float], None] | None = None,
 ) -> Episode:
@@ -59,6 +60,7 @@ def play_episode(
         decision_budget=decision_budget,
         wall_clock=wall_clock,
         seed=seed,
+        aim=aim,
     )
     start = time.perf_counter()
     observation, info = env.reset(seed=seed)

@@ -7,7 +7,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from schemalang.cli.common import emit_json, positive_int
+from schemalang.cli.common import emit_json, nonnegative_int, positive_int
 
 
 def register(subparsers) -> None:
@@ -27,6 +27,12 @@ def register(subparsers) -> None:
     parser.add_argument("--episodes", type=positive_int, help="per seed and variant (full: 3)")
     parser.add_argument("--max-frames", type=positive_int, help="frames per episode")
     parser.add_argument("--horizon", type=positive_int, help="planning horizon (default 40)")
+    parser.add_argument(
+        "--aim",
+        type=nonnegative_int,
+        metavar="STEPS",
+        help="aim up to STEPS ahead beyond the horizon (see play --aim; 0: off)",
+    )
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
     parser.add_argument(
         "--negative-models", nargs="+", type=Path, help="trained RandomNegative models"
@@ -47,8 +53,10 @@ def run(args: argparse.Namespace) -> int:
         "episodes": args.episodes,
         "max_frames": args.max_frames,
         "horizon": args.horizon,
+        "aim": args.aim,
     }
-    protocol = dataclasses.replace(protocol, **{k: v for k, v in overrides.items() if v})
+    given = {k: v for k, v in overrides.items() if v is not None}
+    protocol = dataclasses.replace(protocol, **given)
     if args.no_baselines:
         protocol = dataclasses.replace(protocol, baselines=False)
     for path in (*(args.models or ()), *(args.negative_models or ())):

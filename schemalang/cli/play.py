@@ -9,6 +9,7 @@ from schemalang.cli.common import emit_json, load_network, nonnegative_int, posi
 
 
 def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
+    from schemalang.agent.agent import AIM
     from schemalang.solver.sat import DEFAULT_SOLVER
 
     parser.add_argument("--horizon", type=positive_int, default=40, help="T (default 40)")
@@ -25,6 +26,15 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="count the decision budget in elapsed seconds instead (the game then depends on "
         "the machine's speed and load)",
+    )
+    parser.add_argument(
+        "--aim",
+        type=nonnegative_int,
+        default=AIM,
+        metavar="STEPS",
+        help="with no reward within the horizon, pick the simple plan (one move k times, then "
+        f"idle) that the model foresees reaching one soonest, up to STEPS ahead; 0: off "
+        f"(default {AIM})",
     )
     parser.add_argument(
         "--deterministic", action="store_true", help="no paddle slip, no bounce resampling"
@@ -83,6 +93,7 @@ def run(args: argparse.Namespace) -> int:
             solver=args.solver,
             decision_budget=args.decision_budget,
             wall_clock=args.wall_clock,
+            aim=args.aim,
             on_frame=frames.append if frames is not None and k == 0 else None,
         )
         episodes.append(episode)
