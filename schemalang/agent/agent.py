@@ -180,7 +180,7 @@ class PlanningAgent:
         """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
         and of the plans "one action k times (``AIM_MOVES``), then idle", the one whose first
         reward or penalty within ``aim`` steps is the soonest positive reward, as a plan up to
-        that reward, provided moving once less or once more gets a reward too; None if the
+        that reward, provided moving once less or once more takes no penalty first; None if the
         plan itself is as good or none gets there. Only tried where
         the actions matter soon: where the plan, idling and the longest moves, played for a
         horizon, meet different first rewards or penalties (a ball falling towards the paddle,
@@ -208,11 +208,11 @@ class PlanningAgent:
         if len(probes | {first_event(plan, horizon)}) == 1:
             return None
 
-        def robust(action: int, k: int) -> bool:
-            """Whether moving once less and once more still gets a reward first: the paddle
-            may slip by a pixel, and a plan that only just works then fails."""
+        def robust(action: int, k: int, step: int) -> bool:
+            """Whether moving once less and once more takes no penalty before ``step``: the
+            paddle may slip by a pixel, and a plan that only just catches the ball then fails."""
             near = [[action] * (k - 1), [action] * (k + 1)] if k else [[a] for a in moves]
-            return all((event := first_event(n, self.aim)) and event[1] for n in near)
+            return all(not (event := first_event(n, step)) or event[1] for n in near)
 
         base = first_event(plan, self.aim) if len(plan) < self.aim else None
         best = base[0] if base and base[1] else self.aim + 1
@@ -222,7 +222,7 @@ class PlanningAgent:
             if k >= best - 1:
                 continue
             event = first_event([action] * k, best - 1)
-            if event and event[1] and robust(action, k):
+            if event and event[1] and robust(action, k, event[0]):
                 best, chosen = event[0], [action] * k
         if chosen is None:
             return None
