@@ -11,6 +11,7 @@ from schemalang.envs import make
 from schemalang.solver.plan import Planner
 
 import schemalang
+from schemalang.agent import agent as agent_module
 from schemalang.agent.agent import PlanningAgent
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.evaluation import Protocol, run_protocol
@@ -309,6 +310,99 @@ def learned_program():
     import gzip
 
     return schemalang.parse(gzip.decompress(LEARNED.read_bytes()).decode(), str(LEARNED))
+
+
+CATCH = """attribute b, u0, u1, u2, p0, p1, p2, t, empty, wall
+action noop, left, right
+reward gain = +1
+reward pain = -1
+outside wall
+absence empty: p0, p1, p2
+schema falls: b@(0,1) & empty -> b
+schema b_leaves: b -> not b
+schema lost: b & wall@(0,-1) -> reward pain
+schema caught_left: b & p0@(0,-1) -> u0
+schema caught_middle: b & p1@(0,-1) -> u1
+schema caught_right: b & p2@(0,-1) -> u2
+schema rises_left: u0@(1,-1) -> u0
+schema rises: u1@(0,-1) -> u1
+schema rises_right: u2@(-1,-1) -> u2
+schema u0_leaves: u0 -> not u0
+schema u1_leaves: u1 -> not u1
+schema u2_leaves: u2 -> not u2
+schema hit_left: u0 & t@(0,1) -> reward gain
+schema hit: u1 & t@(0,1) -> reward gain
+schema hit_right: u2 & t@(0,1) -> reward gain
+"""
+CATCH_ATTRIBUTES = ["b", "u0", "u1", "u2", "p0", "p1", "p2", "t", "empty", "wall"]
+for part in ("p0", "p1", "p2"):
+    CATCH += (
+        f"schema {part}_right: {part}@(-1,0) & right -> {part}\n"
+        f"schema {part}_left: {part}@(1,0) & left -> {part}\n"
+        f"schema {part}_off_right: {part} & right -> not {part}\n"
+        f"schema {part}_off_left: {part} & left -> not {part}\n"
+    )
+
+
+def catch_world(parts: tuple[str, ...]) -> tuple[PlanningAgent, np.ndarray]:
+    """A ball falling down column 7 of a 10 x 15 world onto a paddle of ``parts`` at columns
+    2.. of the bottom row; a ball caught on the paddle's middle rises straight into the target
+    above column 7 (reward at step 17), caught on an end part it rises diagonally, past it.
+    Horizon 12: the fall (penalty at step 10) is in sight, the reward is not."""
+    network = schemalang.compile_program(schemalang.parse(CATCH), CATCH_ATTRIBUTES)
+    state = np.zeros((len(CATCH_ATTRIBUTES), 10, 15), dtype=bool)
+    attribute = CATCH_ATTRIBUTES.index
+    state[attribute("b"), 0, 7] = True
+    state[attribute("t"), 0, 7] = True
+    for col, part in enumerate(parts, start=2 if len(parts) == 3 else 3):
+        state[attribute(part), 9, col] = True
+    state[attribute("empty")] = ~state[[attribute(p) for p in parts]].any(axis=0)
+    return PlanningAgent(network, horizon=12, decision_budget=None, aim=30), state
+
+
+def test_aiming_takes_the_soonest_reward_past_the_horizon():
+    """The agent's own plan catches the ball on the paddle's right end (no reward); four moves
+    right put the middle under it instead, and the aimed plan idles up to the reward at step 17,
+    which the network's rollout of it confirms."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    plan = agent.aim_plan(state, [right] * 3 + [noop] * 9)
+    assert plan == [right] * 4 + [noop] * 13
+    _, rewards = agent.planner.imagine(state, plan)
+    assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [17]
+    assert rewards[-1][agent.network.rewards.index("gain")]
+
+
+def test_aiming_refuses_a_catch_that_a_one_step_slip_would_lose():
+    """With the paddle's middle and right end only, four moves right send the ball into the
+    target, but five lose it: a one-step slip would, so that aim is refused and the agent keeps
+    its own plan (three moves: caught on the right end)."""
+    agent, state = catch_world(("p1", "p2"))
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    _, rewards = agent.planner.imagine(state, [right] * 4 + [noop] * 13)
+    assert rewards[16].any() and not any(r.any() for r in rewards[:16])
+    assert agent.aim_plan(state, [right] * 3 + [noop] * 9) is None
+
+
+def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon():
+    """The ball already rising: the plan, idling and the longest moves all meet the same first
+    event, so no aiming rollout beyond the probes is made."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    b, u1 = CATCH_ATTRIBUTES.index("b"), CATCH_ATTRIBUTES.index("u1")
+    state[b, 0, 7], state[u1, 5, 7] = False, True
+    calls = []
+    original = agent_module.rollout
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return original(*args, **kwargs)
+
+    agent_module.rollout = counted
+    try:
+        assert agent.aim_plan(state, [0] * 12) is None
+    finally:
+        agent_module.rollout = original
+    assert len(calls) == 4  # idling, the two longest moves, the plan
 
 
 def test_aiming_beyond_the_horizon_gets_the_reward_it_promises(learned_program):

@@ -57,7 +57,7 @@ class PlanningAgent:
         the same seed plays the same game on any machine under any load; with ``wall_clock``
         it is in seconds of elapsed time instead (None: no budget). With ``aim`` (steps, 0:
         off), a plan that reaches no reward within the horizon is replaced by a simple one
-        that the network foresees reaching one sooner, within ``aim`` steps (:meth:`_aimed`)."""
+        that the network foresees reaching one sooner, within ``aim`` steps (:meth:`aim_plan`)."""
         self.network = network
         self.planner = Planner(network, horizon=horizon, solver=solver)
         self.decision_budget = decision_budget
@@ -159,7 +159,7 @@ class PlanningAgent:
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan = [0] * self.WAIT_AFTER_TIMEOUT
         if self._goal_step is None and self.aim:
-            aimed = self._aimed(state, plan)
+            aimed = self.aim_plan(state, plan)
             if aimed is not None:
                 plan, self._goal_step = aimed, len(aimed)
         states, rewards = self._imagine(state, plan)
@@ -176,7 +176,7 @@ class PlanningAgent:
 
     AIM_MOVES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 19, 22, 25, 29, 33)
 
-    def _aimed(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
+    def aim_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
         and of the plans "one action k times (``AIM_MOVES``), then idle", the one whose first
         reward or penalty within ``aim`` steps is the soonest positive reward, as a plan up to
