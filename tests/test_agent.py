@@ -402,7 +402,7 @@ def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon():
         assert agent.aim_plan(state, [0] * 12) is None
     finally:
         agent_module.rollout = original
-    assert len(calls) == 4  # idling, the two longest moves, the plan
+    assert len(calls) == 4  # the plan, idling and the two longest moves
 
 
 def test_aiming_beyond_the_horizon_gets_the_reward_it_promises(learned_program):

@@ -181,10 +181,11 @@ class PlanningAgent:
         and of the plans "one action k times (``AIM_MOVES``), then idle", the one whose first
         reward or penalty within ``aim`` steps is the soonest positive reward, as a plan up to
         that reward, provided moving once less or once more takes no penalty first; None if the
-        plan itself is as good or none gets there. Only tried where
-        the actions matter soon: where the plan, idling and the longest moves, played for a
-        horizon, meet different first rewards or penalties (a ball falling towards the paddle,
-        not one rising towards the bricks)."""
+        plan itself is as good or none gets there.
+
+        Only tried where the actions matter soon: where the plan, idling and the longest moves,
+        played for a horizon, meet different first rewards or penalties (a ball falling towards
+        the paddle, not one rising towards the bricks)."""
         firings = self._tracker.at(state)
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
@@ -204,8 +205,9 @@ class PlanningAgent:
             return len(rewards), bool(last[self.positive].any() and not last[self.negative].any())
 
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
+        base = first_event(plan, max(self.aim, horizon))
         probes = {first_event([a] * longest, horizon) for a in [noop, *moves]}
-        if len(probes | {first_event(plan, horizon)}) == 1:
+        if len(probes | {base if base and base[0] <= horizon else None}) == 1:
             return None
 
         def robust(action: int, k: int, step: int) -> bool:
@@ -214,8 +216,7 @@ class PlanningAgent:
             near = [[action] * (k - 1), [action] * (k + 1)] if k else [[a] for a in moves]
             return all(not (event := first_event(n, step)) or event[1] for n in near)
 
-        base = first_event(plan, self.aim) if len(plan) < self.aim else None
-        best = base[0] if base and base[1] else self.aim + 1
+        best = base[0] if base and base[1] and base[0] <= self.aim else self.aim + 1
         chosen = None
         candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
         for action, k in candidates:
