@@ -78,6 +78,8 @@ class Learner:
         self.actions = list(actions)
         self.config = config
         self.derived = tuple(derived)
+        self._changing: list[int] | None = None
+        self._static: np.ndarray | None = None
         self.features = WindowFeatures(
             dataset.windows,
             dataset.actions,
@@ -103,6 +105,31 @@ class Learner:
         self.seed_priority = np.lexsort((rarity, ~changed))
         self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
         self._wide_guard(centre_totals)
+
+    NEAR = 4  # cells from the anchor within which static scenery is a cause like any other
+
+    def _scenery_far_from(self, anchor: int) -> np.ndarray:
+        """Per feature: an attribute that never changes in the data (a wall, the floor) more
+        than NEAR cells from the ``anchor`` feature's cell (the thing that moves, as a rule),
+        which a schema takes only when nothing else separates (see ``learn_conjunctions``).
+
+        Such a literal holds in the training layout wherever the cause does, and covers more: on
+        Mini the floor is always 3 rows below the paddle, so `floor@(-3,-1)` separates as well
+        as `empty` and also holds with the ball in the target cell; learned so, the paddle
+        stops moving where it is raised (OffsetPaddle: 0.54 of transitions predicted exactly).
+        A wall a fixed number of cells away likewise stands for one paddle position."""
+        if self._static is None:
+            static = np.ones(len(self.vocabulary), dtype=bool)
+            static[self.changing_attributes()] = False
+            static[[self.vocabulary.index(d) for d in self.derived]] = False
+            self._static = static
+        n_attributes = len(self.vocabulary)
+        cell = anchor // n_attributes if anchor < self.features.n_cell_features else None
+        if cell is None:  # an action: distances from the target
+            cell = int(np.flatnonzero((self.drow == 0) & (self.dcol == 0))[0])
+        distance = np.abs(self.drow - self.drow[cell]) + np.abs(self.dcol - self.dcol[cell])
+        far = np.outer(distance > self.NEAR, self._static).ravel()
+        return np.concatenate([far, np.zeros(len(self.actions), dtype=bool)])
 
     def _wide_guard(self, centre_totals: np.ndarray) -> None:
         """What keeps a schema that reads the wide window to the cells that have one.
@@ -145,15 +172,16 @@ class Learner:
     def changing_attributes(self) -> list[int]:
         """Attributes whose value at t+1 ever differs from t (the others need no schema),
         derived attributes aside."""
-        ds = self.dataset
-        out = []
-        for a in range(len(self.vocabulary)):
-            if self.vocabulary[a] in self.derived:
-                continue
-            label, clear, _ = ds.labels(a)
-            if (label[clear] != ds.current(a)[clear]).any():
-                out.append(a)
-        return out
+        if self._changing is None:
+            ds = self.dataset
+            self._changing = []
+            for a in range(len(self.vocabulary)):
+                if self.vocabulary[a] in self.derived:
+                    continue
+                label, clear, _ = ds.labels(a)
+                if (label[clear] != ds.current(a)[clear]).any():
+                    self._changing.append(a)
+        return list(self._changing)
 
     def learn_attribute(self, a: int) -> list[TargetReport]:
         ds, key = self.dataset, self.vocabulary[a]
@@ -222,6 +250,7 @@ class Learner:
                 self.seed_priority,
                 self.config.min_support,
                 self._required(deactivates),
+                self._scenery_far_from,
             )
         else:
             raw, stats = [], GreedyStats()

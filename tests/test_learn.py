@@ -43,6 +43,36 @@ def test_planted_schemas_are_recovered_exactly(seed):
     assert stats.unexplained_bags == 0
 
 
+def scenery_problem():
+    """Feature 0: the paddle beside the target; 1: the target empty; 2: the floor far below
+    (always there in training, also when the ball is in the target); 3: the ball in the target;
+    4: a wall in the target. The target turns paddle unless it is the wall. Six rows have
+    neither 1 nor 3 (something unseen in the target): only the floor explains them."""
+    positive = [[0, 1, 2]] * 100 + [[0, 3, 2]] * 5 + [[0, 2]] * 6
+    rows = positive + [[0, 4]] * 50 + [[1, 2]] * 300 + [[3, 2]] * 30  # the paddle is rarest
+    matrix = np.zeros((len(rows), 5), dtype=bool)
+    for i, on in enumerate(rows):
+        matrix[i, on] = True
+    label = np.zeros(len(rows), dtype=bool)
+    label[: len(positive)] = True
+    return DenseFeatures(matrix), label
+
+
+def test_faraway_scenery_is_taken_only_where_nothing_else_separates():
+    features, label = scenery_problem()
+    positives, negatives = np.flatnonzero(label), np.flatnonzero(~label)
+    bags = [np.array([p]) for p in positives]
+
+    def learned(**kwargs):
+        found, stats = learn_conjunctions(features, bags, np.ones(len(bags)), negatives, **kwargs)
+        assert stats.unexplained_bags == 0
+        return sorted(c.features for c in found)
+
+    assert learned() == [(0, 2)]  # the floor covers everything at once
+    floor_is_far = np.array([False, False, True, False, False])
+    assert learned(last_resort=lambda anchor: floor_is_far) == [(0, 1), (0, 2), (0, 3)]
+
+
 def test_multiple_instance_bags_are_explained_by_one_row_each():
     features, label, _ = planted_problem(3)
     rng = np.random.default_rng(0)
