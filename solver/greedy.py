@@ -93,7 +93,7 @@ def learn_conjunctions(
     seed_priority: np.ndarray | None = None,
     min_support: float = 0.0,
     required: Callable[[int], np.ndarray] | None = None,
-    last_resort: Callable[[int], np.ndarray] | None = None,
+    layout_cost: np.ndarray | None = None,
 ) -> tuple[list[Conjunction], GreedyStats]:
     """Greedy cover of the bags by zero-false-positive conjunctions, at most ``budget`` of them.
 
@@ -103,9 +103,9 @@ def learn_conjunctions(
     ``min_support`` is the paper's complexity trade-off made concrete: a schema that explains
     less positive weight than this is not worth its literals, and its bag stays unexplained.
     ``required(seed)`` lists features every conjunction grown from that seed row must contain.
-    ``last_resort(anchor)`` marks (per feature) those a conjunction with that anchor takes only
-    when the seed cannot be told from the negatives without them (the learner marks static
-    scenery far from the anchor).
+    ``layout_cost`` (per feature, default 0) prices a feature in the first LP as that share of
+    the positives' weight (those holding the anchor): a schema gives up that much coverage
+    rather than take it (the learner prices static scenery by its distance from the target).
     """
     stats = GreedyStats()
     negative = np.zeros(features.n_rows, dtype=bool)
@@ -153,7 +153,7 @@ def learn_conjunctions(
                 cp_sat_time,
                 feature_cost,
                 required,
-                last_resort,
+                layout_cost,
             )
             if body is not None:
                 break
@@ -251,7 +251,7 @@ def _fit(
     cp_sat_time,
     feature_cost,
     required,
-    last_resort,
+    layout_cost,
 ):
     """A zero-false-positive conjunction grown from ``seed`` and the positives it holds on
     (indices into ``positives.rows``); None if none exists (the bag's next seed is tried),
@@ -269,22 +269,15 @@ def _fit(
         return None  # a negative has every feature of the seed: nothing separates them
     if too_rare:
         return TOO_RARE
-    fixed = np.isin(active, required(seed)) if required else np.zeros(len(active), dtype=bool)
-    fixed[anchor_at] = True
-    if last_resort is not None:
-        spare = last_resort(anchor)[active] & ~fixed
-        # without them, every negative must still miss some feature of the seed
-        if spare.any() and missing_n[:, ~spare].any(axis=1).all():
-            active, missing_n, cost, fixed = (
-                active[~spare],
-                missing_n[:, ~spare],
-                cost[~spare],
-                fixed[~spare],
-            )
     missing_p = ~features.values(positives.rows[with_anchor], active)
     weights_p = positives.weights[with_anchor]
+    fixed = np.isin(active, required(seed)) if required else np.zeros(len(active), dtype=bool)
+    fixed[anchor_at] = True
     # 1. find the cluster of positives one relaxed schema can solve
-    w = _lp(weights_p @ missing_p, missing_n, fixed, stats)
+    objective = weights_p @ missing_p
+    if layout_cost is not None:
+        objective = objective + float(weights_p.sum()) * layout_cost[active]
+    w = _lp(objective, missing_n, fixed, stats)
     solved = missing_p @ w < EPS
     # 2. simplify: as few features as possible, on features every solved positive has
     keep = ~missing_p[solved].any(axis=0) if solved.any() else np.ones(len(active), dtype=bool)

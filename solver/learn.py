@@ -79,7 +79,7 @@ class Learner:
         self.config = config
         self.derived = tuple(derived)
         self._changing: list[int] | None = None
-        self._static: np.ndarray | None = None
+        self._layout_cost: np.ndarray | None = None
         self.features = WindowFeatures(
             dataset.windows,
             dataset.actions,
@@ -106,30 +106,27 @@ class Learner:
         self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
         self._wide_guard(centre_totals)
 
-    NEAR = 4  # cells from the anchor within which static scenery is a cause like any other
+    LAYOUT_COST = 0.01  # per cell from the target: the share of coverage a static literal costs
 
-    def _scenery_far_from(self, anchor: int) -> np.ndarray:
-        """Per feature: an attribute that never changes in the data (a wall, the floor) more
-        than NEAR cells from the ``anchor`` feature's cell (the thing that moves, as a rule),
-        which a schema takes only when nothing else separates (see ``learn_conjunctions``).
+    @property
+    def layout_cost(self) -> np.ndarray:
+        """Per feature, its price in the greedy step's first LP (``learn_conjunctions``): for an
+        attribute that never changes in the data (a wall, the floor), LAYOUT_COST of the
+        positives' weight per cell of distance from the target; nothing for the others.
 
-        Such a literal holds in the training layout wherever the cause does, and covers more: on
-        Mini the floor is always 3 rows below the paddle, so `floor@(-3,-1)` separates as well
-        as `empty` and also holds with the ball in the target cell; learned so, the paddle
-        stops moving where it is raised (OffsetPaddle: 0.54 of transitions predicted exactly).
-        A wall a fixed number of cells away likewise stands for one paddle position."""
-        if self._static is None:
+        Such a literal holds in the training layout wherever the cause does, and may cover more:
+        the floor is always 3 rows below Mini's paddle, so `floor@(-3,-1)` separates as well as
+        `empty` and also holds with the ball in the target cell. Free, the LP took it from 100k
+        frames, and the paddle stopped moving wherever it is raised (OffsetPaddle: 0.54 of the
+        transitions predicted exactly; priced, 0.96)."""
+        if self._layout_cost is None:
             static = np.ones(len(self.vocabulary), dtype=bool)
             static[self.changing_attributes()] = False
             static[[self.vocabulary.index(d) for d in self.derived]] = False
-            self._static = static
-        n_attributes = len(self.vocabulary)
-        cell = anchor // n_attributes if anchor < self.features.n_cell_features else None
-        if cell is None:  # an action: distances from the target
-            cell = int(np.flatnonzero((self.drow == 0) & (self.dcol == 0))[0])
-        distance = np.abs(self.drow - self.drow[cell]) + np.abs(self.dcol - self.dcol[cell])
-        far = np.outer(distance > self.NEAR, self._static).ravel()
-        return np.concatenate([far, np.zeros(len(self.actions), dtype=bool)])
+            distance = np.abs(self.drow) + np.abs(self.dcol)
+            cells = np.outer(self.LAYOUT_COST * distance, static).ravel()
+            self._layout_cost = np.concatenate([cells, np.zeros(len(self.actions))])
+        return self._layout_cost
 
     def _wide_guard(self, centre_totals: np.ndarray) -> None:
         """What keeps a schema that reads the wide window to the cells that have one.
@@ -250,7 +247,7 @@ class Learner:
                 self.seed_priority,
                 self.config.min_support,
                 self._required(deactivates),
-                self._scenery_far_from,
+                self.layout_cost,
             )
         else:
             raw, stats = [], GreedyStats()

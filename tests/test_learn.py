@@ -58,19 +58,25 @@ def scenery_problem():
     return DenseFeatures(matrix), label
 
 
-def test_faraway_scenery_is_taken_only_where_nothing_else_separates():
+def test_priced_scenery_gives_way_to_a_local_literal_that_loses_little_coverage():
     features, label = scenery_problem()
     positives, negatives = np.flatnonzero(label), np.flatnonzero(~label)
     bags = [np.array([p]) for p in positives]
 
-    def learned(**kwargs):
-        found, stats = learn_conjunctions(features, bags, np.ones(len(bags)), negatives, **kwargs)
+    def learned(floor_price: float):
+        price = np.array([0.0, 0.0, floor_price, 0.0, 0.0])
+        far = np.array([1.0, 1.0, 1.04, 1.0, 1.0])  # as the learner's, a little per cell
+        found, stats = learn_conjunctions(
+            features, bags, np.ones(len(bags)), negatives, feature_cost=far, layout_cost=price
+        )
         assert stats.unexplained_bags == 0
         return sorted(c.features for c in found)
 
-    assert learned() == [(0, 2)]  # the floor covers everything at once
-    floor_is_far = np.array([False, False, True, False, False])
-    assert learned(last_resort=lambda anchor: floor_is_far) == [(0, 1), (0, 2), (0, 3)]
+    assert learned(0.0) == [(0, 2)]  # free, the floor covers everything at once
+    # the floor would cost 0.2 of the 111 positives, `empty` loses 11 of them: empty, and the
+    # rows it misses get their own schemas (the floor only where nothing else separates)
+    assert learned(0.2) == [(0, 1), (0, 2), (0, 3)]
+    assert learned(0.05) == [(0, 2)]  # a price below the coverage lost is paid
 
 
 def test_multiple_instance_bags_are_explained_by_one_row_each():
