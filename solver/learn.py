@@ -89,8 +89,8 @@ class Learner:
         self.drow, self.dcol = window_offsets(dataset.window)
         # Prefer causes near the target: a feature costs 1 plus a little per cell of distance,
         # so a schema never trades a nearby literal for an equally separating faraway one.
-        distance = np.abs(self.drow) + np.abs(self.dcol)
-        cell_cost = np.repeat(1.0 + 0.01 * distance, len(self.vocabulary))
+        self.distance = np.abs(self.drow) + np.abs(self.dcol)  # per window cell, from the target
+        cell_cost = np.repeat(1.0 + 0.01 * self.distance, len(self.vocabulary))
         self.feature_cost = np.concatenate([cell_cost, np.ones(len(self.actions))])
         # For rewards, try first the rows whose centre cell changes (events cause rewards), and
         # among those the rows centred on the rarest thing (the ball rather than a brick pixel).
@@ -122,9 +122,8 @@ class Learner:
         if self._layout_cost is None:
             static = np.ones(len(self.vocabulary), dtype=bool)
             static[self.changing_attributes()] = False
-            static[[self.vocabulary.index(d) for d in self.derived]] = False
-            distance = np.abs(self.drow) + np.abs(self.dcol)
-            cells = np.outer(self.LAYOUT_COST * distance, static).ravel()
+            static[[a for a, key in enumerate(self.vocabulary) if key in self.derived]] = False
+            cells = np.outer(self.LAYOUT_COST * self.distance, static).ravel()
             self._layout_cost = np.concatenate([cells, np.zeros(len(self.actions))])
         return self._layout_cost
 
