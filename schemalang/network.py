@@ -26,6 +26,7 @@ import numpy as np
 
 from schemalang import nodes as N
 from schemalang.errors import InputError
+from schemalang.kernels import any_member
 
 ACTIVATE, DEACTIVATE, REWARD = 0, 1, 2
 
@@ -41,7 +42,7 @@ class Derived:
 
     def at(self, flat: np.ndarray, cells: np.ndarray, n_cells: int) -> np.ndarray:
         """Its value at ``cells`` given the members' values in the flat state ``flat``."""
-        held = flat[self.members[:, None] * n_cells + cells[None, :]].any(axis=0)
+        held = any_member(flat, self.members, cells, n_cells)
         return ~held if self.negated else held
 
 

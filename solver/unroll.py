@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from schemalang.kernels import split_certain, update_firings
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
 
 
@@ -92,14 +93,6 @@ def unique(values: np.ndarray) -> np.ndarray:
     return ordered[keep]
 
 
-def in_sorted(values: np.ndarray, members: np.ndarray) -> np.ndarray:
-    """Whether each of ``values`` is in the sorted array ``members``."""
-    if not members.size:
-        return np.zeros(values.shape, dtype=bool)
-    at = np.minimum(np.searchsorted(members, values), members.size - 1)
-    return members[at] == values
-
-
 def extended_flat(state: np.ndarray) -> np.ndarray:
     """The state as one flat array with the two constant slots of :class:`Firings` after it."""
     return np.concatenate((state.reshape(-1), [True, False]))
@@ -137,8 +130,6 @@ class Firings:
         self.occ_schema = k[order]
         self.occ_drow = network.lit_drow[k, j][order]
         self.occ_dcol = network.lit_dcol[k, j][order]
-        # the key of the grounding that has the occurrence on cell c is occ_key + c
-        self.occ_key = self.occ_schema * self.cells - self.occ_drow * width - self.occ_dcol
         self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
@@ -157,6 +148,7 @@ class Firings:
         order = np.argsort(keys)
         self.keys = keys[order]
         self.lits = self.literals(self.keys)
+        self._scratch = np.zeros(self.FALSE + 1, dtype=bool)  # shared by copies; kept all false
 
     def copy(self) -> Firings:
         """An independent copy (updates replace the arrays, never write into them)."""
@@ -182,99 +174,29 @@ class Firings:
         turned true may start (it cannot have fired before)."""
         if not changed.size:
             return
-        turned_on = flat[changed]
-        off = unique(self._touched(changed[~turned_on]))
-        if off.size:
-            keep = ~in_sorted(self.keys, off)
-            self.keys, self.lits = self.keys[keep], _select_rows(self.lits, keep)
-        # most groundings next to an entry that turned on fail on their rarest literal: test
-        # that on all of them, and sort only the survivors
-        on = unique(self._pretested(self._touched(changed[turned_on]), flat))
-        on, on_lits = self._holding(on, flat)
-        if on.size:  # merge: ``on`` is sorted and disjoint from the firings (none held before)
-            slot = np.searchsorted(self.keys, on) + np.arange(on.size)
-            new = np.zeros(self.keys.size + on.size, dtype=bool)
-            new[slot] = True
-            keys = np.empty(new.size, dtype=self.keys.dtype)
-            keys[slot], keys[~new] = on, self.keys
-            self.keys, self.lits = keys, _interleave_rows(on_lits, new, self.lits)
-
-    def _touched(self, entries: np.ndarray) -> np.ndarray:
-        """Keys of every on-screen grounding with a literal on one of ``entries`` (repeated
-        for each such literal, in no order)."""
-        attr, cell = np.divmod(entries.astype(np.int64), self.cells)
-        owner, occ = _expand(self.occ_ptr, attr)
-        rows = (cell // self.width)[owner] - self.occ_drow[occ]
-        cols = (cell % self.width)[owner] - self.occ_dcol[occ]
-        # one unsigned comparison per axis: a negative index wraps around to a huge one
-        rows, cols = rows.astype(np.int64, copy=False), cols.astype(np.int64, copy=False)
-        ok = (rows.view(np.uint64) < self.height) & (cols.view(np.uint64) < self.width)
-        return (self.occ_key[occ] + cell[owner])[ok]
-
-    PRE_TESTED = 2  # literal columns tested one at a time before the whole body is looked up
-
-    def _pretested(self, keys: np.ndarray, flat: np.ndarray) -> np.ndarray:
-        """Those of ``keys`` whose rarest literals hold in ``flat``, tested a column at a
-        time on the survivors only."""
-        cells, width, n_attr = self.cells, self.width, self.n_attr
-        schema, target = np.divmod(keys, cells)
-        row0, col0 = target // width, target % width
-        alive = np.arange(keys.size)
-        for j in range(min(self.PRE_TESTED, self.test_attr.shape[1])):
-            if not alive.size:
-                break
-            s = schema[alive]
-            attrs = self.test_attr[s, j]
-            rows = row0[alive] + self.test_drow[s, j]
-            cols = col0[alive] + self.test_dcol[s, j]
-            on_screen = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
-            real = attrs < n_attr
-            entry = np.where(
-                on_screen & real, attrs * cells + rows * width + cols, self.beyond[attrs]
-            )
-            alive = alive[flat[entry] | ~real]
-        return keys[alive]
-
-    def _holding(self, keys: np.ndarray, flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The groundings of ``keys`` whose whole body holds in ``flat``, with their literals."""
-        lits = self.literals(keys)
-        held = flat[lits].all(axis=1)
-        return keys[held], lits[held]
-
-
-def _row_view(matrix: np.ndarray) -> np.ndarray | None:
-    """A C-contiguous matrix as a 1-D array of opaque rows (None when rows are empty): moving
-    whole rows then moves one element per row, several times faster than on the 2-D array."""
-    if not matrix.shape[1]:
-        return None
-    return matrix.view(np.dtype((np.void, matrix.dtype.itemsize * matrix.shape[1]))).ravel()
-
-
-def _select_rows(matrix: np.ndarray, keep: np.ndarray) -> np.ndarray:
-    """``matrix[keep]`` for a boolean ``keep``."""
-    rows = _row_view(np.ascontiguousarray(matrix))
-    if rows is None:
-        return matrix[keep]
-    return rows[keep].view(matrix.dtype).reshape(-1, matrix.shape[1])
-
-
-def _interleave_rows(a: np.ndarray, at: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The rows of ``a`` where ``at`` is true and those of ``b`` elsewhere, each in order."""
-    out = np.empty((at.size, a.shape[1]), dtype=a.dtype)
-    rows = _row_view(out)
-    if rows is None:
-        return out
-    rows[at] = _row_view(np.ascontiguousarray(a))
-    rows[~at] = _row_view(np.ascontiguousarray(b))
-    return out
-
-
-def _expand(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For CSR ``ptr``, every (position in ``rows``, member index) pair of the given rows."""
-    counts = ptr[rows + 1] - ptr[rows]
-    owner = np.repeat(np.arange(rows.size), counts)
-    starts = np.repeat(ptr[rows] - np.cumsum(counts) + counts, counts)
-    return owner, starts + np.arange(owner.size)
+        net = self.network
+        self.keys, self.lits = update_firings(
+            changed.astype(np.int64, copy=False),
+            flat,
+            self.keys,
+            self.lits,
+            self._scratch,
+            self.n_attr,
+            self.cells,
+            self.width,
+            self.height,
+            self.occ_ptr,
+            self.occ_schema,
+            self.occ_drow,
+            self.occ_dcol,
+            self.test_attr,
+            self.test_drow,
+            self.test_dcol,
+            net.lit_attr,
+            net.lit_drow,
+            net.lit_dcol,
+            self.beyond,
+        )
 
 
 def _naive_clauses_per_step(network: Network, cells: int) -> int:
@@ -390,8 +312,7 @@ class Unrolled:
         # a grounding is certain when its literals are all definitely true (and no action
         # choice is involved); the may-state holds them all, so one firing serves both, and a
         # literal is then either definitely true or an unknown entry (with a layer index)
-        lit_var = var_of[firings.lits]
-        certain = (lit_var < 0).all(axis=1) & self._definite[schema_of]
+        certain, g_lits = split_certain(firings.lits, var_of, schema_of, self._definite)
         g_schema, g_cell = schema_of[~certain], cell_of[~certain]
         c_schema, c_cell = schema_of[certain], cell_of[certain]
 
@@ -428,7 +349,6 @@ class Unrolled:
         is_derived = network.is_derived[next_unknown // cells]
 
         # gates of the unknown groundings: literal entries are definitely true or unknown
-        g_lits = lit_var[~certain]
         self._kept += g_schema.size
         g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
         top += g_schema.size

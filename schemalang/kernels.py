@@ -1,0 +1,179 @@
+"""Compiled inner loops (numba) of the network's evaluation and the planner's bookkeeping.
+
+A frame changes a few hundred entries and each touches a few hundred groundings: numpy spends
+most of such a step on the overhead of dozens of small array operations, where one compiled
+loop is an order of magnitude faster. Each kernel has the semantics of the numpy expression
+its docstring names. A grounding is the key ``schema * cells + cell``; its literals read the
+extended flat state, whose slot ``TRUE`` is always true and ``FALSE`` always false
+(:class:`solver.unroll.Firings`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _literal_entry(a, row, col, n_attr, cells, width, height, beyond):
+    """The extended flat entry a literal on attribute ``a`` at (row, col) reads."""
+    if a >= n_attr:
+        return beyond[n_attr]  # padding: always true
+    if 0 <= row < height and 0 <= col < width:
+        return a * cells + row * width + col
+    return beyond[a]
+
+
+@njit(cache=True, nogil=True)
+def update_firings(
+    changed,
+    flat,
+    keys,
+    lits,
+    scratch,
+    n_attr,
+    cells,
+    width,
+    height,
+    occ_ptr,
+    occ_schema,
+    occ_drow,
+    occ_dcol,
+    test_attr,
+    test_drow,
+    test_dcol,
+    lit_attr,
+    lit_drow,
+    lit_dcol,
+    beyond,
+):
+    """The sorted keys and literal rows after the ``changed`` entries took their values in
+    ``flat``: firings with a literal on an entry that turned false are dropped; groundings
+    with a literal on one that turned true (found through the attribute's literal
+    occurrences) whose whole body now holds are merged in. ``scratch`` (all false, as long
+    as ``flat``) is left as it was found.
+
+    Candidates are kept as (schema, row, col): the integer divisions a key would cost per
+    candidate dominated an earlier version."""
+    # the firings that stay: none of their literals turned false
+    for e in changed:
+        if not flat[e]:
+            scratch[e] = True
+    stays = np.ones(keys.size, dtype=np.bool_)
+    for i in range(keys.size):
+        for c in range(lits.shape[1]):
+            if scratch[lits[i, c]]:
+                stays[i] = False
+                break
+    for e in changed:
+        scratch[e] = False
+    # the groundings that start: a literal turned true and the whole body holds
+    total = 0
+    for e in changed:
+        if flat[e]:
+            a = e // cells
+            total += occ_ptr[a + 1] - occ_ptr[a]
+    on = np.empty(total, dtype=np.int64)
+    n_on = 0
+    for e in changed:
+        if not flat[e]:
+            continue
+        a, cell = e // cells, e % cells
+        row0, col0 = cell // width, cell % width
+        for o in range(occ_ptr[a], occ_ptr[a + 1]):
+            row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+            if not (0 <= row < height and 0 <= col < width):
+                continue
+            s = occ_schema[o]
+            holds = True
+            for j in range(test_attr.shape[1]):
+                b = test_attr[s, j]
+                if b >= n_attr:
+                    break  # padding sorts last
+                entry = _literal_entry(
+                    b,
+                    row + test_drow[s, j],
+                    col + test_dcol[s, j],
+                    n_attr,
+                    cells,
+                    width,
+                    height,
+                    beyond,
+                )
+                if not flat[entry]:
+                    holds = False
+                    break
+            if holds:
+                on[n_on] = s * cells + row * width + col
+                n_on += 1
+    on = np.sort(on[:n_on])
+    # merge the staying firings and the distinct starting ones (none of which fired before)
+    n_lits = lits.shape[1]
+    out_keys = np.empty(keys.size + n_on, dtype=np.int64)
+    out_lits = np.empty((keys.size + n_on, n_lits), dtype=lits.dtype)
+    i = j = n = 0
+    while i < keys.size or j < n_on:
+        if j < n_on and j > 0 and on[j] == on[j - 1]:
+            j += 1  # a grounding reached through two literals
+        elif j >= n_on or (i < keys.size and keys[i] < on[j]):
+            if stays[i]:
+                out_keys[n] = keys[i]
+                out_lits[n, :] = lits[i, :]
+                n += 1
+            i += 1
+        else:
+            key = on[j]
+            s, target = key // cells, key % cells
+            row0, col0 = target // width, target % width
+            out_keys[n] = key
+            for c in range(n_lits):
+                out_lits[n, c] = _literal_entry(
+                    lit_attr[s, c],
+                    row0 + lit_drow[s, c],
+                    col0 + lit_dcol[s, c],
+                    n_attr,
+                    cells,
+                    width,
+                    height,
+                    beyond,
+                )
+            n += 1
+            j += 1
+    return out_keys[:n], out_lits[:n]
+
+
+@njit(cache=True, nogil=True)
+def any_member(flat, members, cells, n_cells):
+    """``flat[members[:, None] * n_cells + cells[None, :]].any(axis=0)``."""
+    out = np.zeros(cells.size, dtype=np.bool_)
+    for m in members:  # member-major: one member's entries lie together in ``flat``
+        base = m * n_cells
+        for i in range(cells.size):
+            out[i] |= flat[base + cells[i]]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def split_certain(lits, var_of, schemas, definite):
+    """Which groundings are certain — ``(var_of[lits] < 0).all(axis=1) & definite[schemas]``
+    — and the literal variables ``var_of[lits]`` of the others, in order."""
+    n, width = lits.shape
+    certain = np.empty(n, dtype=np.bool_)
+    n_uncertain = 0
+    for i in range(n):
+        sure = definite[schemas[i]]
+        if sure:
+            for c in range(width):
+                if var_of[lits[i, c]] >= 0:
+                    sure = False
+                    break
+        certain[i] = sure
+        n_uncertain += not sure
+    out = np.empty((n_uncertain, width), dtype=var_of.dtype)
+    k = 0
+    for i in range(n):
+        if not certain[i]:
+            for c in range(width):
+                out[k, c] = var_of[lits[i, c]]
+            k += 1
+    return certain, out
