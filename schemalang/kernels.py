@@ -25,6 +25,63 @@ def _literal_entry(a, row, col, n_attr, cells, width, height, beyond):
 
 
 @njit(cache=True, nogil=True)
+def _staying(
+    changed,
+    flat,
+    keys,
+    lits,
+    scratch,
+    cells,
+    width,
+    height,
+    occ_ptr,
+    occ_schema,
+    occ_drow,
+    occ_dcol,
+):
+    """Per firing, whether none of its literals is on an entry of ``changed`` that turned
+    false: through those entries' literal occurrences when they are few (a step of the forward
+    pass turns off a handful of entries among thousands of firings), else by reading every
+    firing's literals (a rollout step moves the whole paddle among a few hundred firings)."""
+    n_occurrences = 0
+    for e in changed:
+        if not flat[e]:
+            a = e // cells
+            n_occurrences += occ_ptr[a + 1] - occ_ptr[a]
+    stays = np.ones(keys.size, dtype=np.bool_)
+    if 8 * n_occurrences < keys.size * lits.shape[1]:
+        off = np.empty(n_occurrences, dtype=np.int64)
+        n = 0
+        for e in changed:
+            if flat[e]:
+                continue
+            a, cell = e // cells, e % cells
+            row0, col0 = cell // width, cell % width
+            for o in range(occ_ptr[a], occ_ptr[a + 1]):
+                row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+                if 0 <= row < height and 0 <= col < width:
+                    off[n] = occ_schema[o] * cells + row * width + col
+                    n += 1
+        found = np.searchsorted(keys, off[:n])
+        for k in range(n):
+            i = found[k]
+            if i < keys.size and keys[i] == off[k]:
+                stays[i] = False
+        return stays
+    for e in changed:
+        if not flat[e]:
+            scratch[e] = True
+    for i in range(keys.size):
+        for c in range(lits.shape[1]):
+            if scratch[lits[i, c]]:
+                stays[i] = False
+                break
+    for e in changed:
+        scratch[e] = False
+    return stays
+
+
+@njit(cache=True, nogil=True)
 def update_firings(
     changed,
     flat,
@@ -56,17 +113,20 @@ def update_firings(
     Candidates are kept as (schema, row, col): the integer divisions a key would cost per
     candidate dominated an earlier version."""
     # the firings that stay: none of their literals turned false
-    for e in changed:
-        if not flat[e]:
-            scratch[e] = True
-    stays = np.ones(keys.size, dtype=np.bool_)
-    for i in range(keys.size):
-        for c in range(lits.shape[1]):
-            if scratch[lits[i, c]]:
-                stays[i] = False
-                break
-    for e in changed:
-        scratch[e] = False
+    stays = _staying(
+        changed,
+        flat,
+        keys,
+        lits,
+        scratch,
+        cells,
+        width,
+        height,
+        occ_ptr,
+        occ_schema,
+        occ_drow,
+        occ_dcol,
+    )
     # the groundings that start: a literal turned true and the whole body holds
     total = 0
     for e in changed:
@@ -118,7 +178,8 @@ def update_firings(
         elif j >= n_on or (i < keys.size and keys[i] < on[j]):
             if stays[i]:
                 out_keys[n] = keys[i]
-                out_lits[n, :] = lits[i, :]
+                for c in range(n_lits):
+                    out_lits[n, c] = lits[i, c]
                 n += 1
             i += 1
         else:
