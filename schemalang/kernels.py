@@ -1,4 +1,4 @@
-"""Compiled inner loops (numba) of the network's evaluation and the planner's bookkeeping.
+"""Compiled inner loops (numba): the network's evaluation, the planner's bookkeeping, row digests.
 
 A frame changes a few hundred entries and each touches a few hundred groundings: numpy spends
 most of such a step on the overhead of dozens of small array operations, where one compiled
@@ -238,3 +238,49 @@ def split_certain(lits, var_of, schemas, definite):
                 out[k, c] = var_of[lits[i, c]]
             k += 1
     return certain, out
+
+
+@njit(cache=True, nogil=True)
+def digest_rows(keys, multipliers):
+    """``keys.astype(np.uint64) @ multipliers`` (wrapping around 2**64): two linear hashes of
+    each row of a uint16 matrix."""
+    n, width = keys.shape
+    out = np.zeros((n, 2), dtype=np.uint64)
+    for i in range(n):
+        high = np.uint64(0)
+        low = np.uint64(0)
+        for j in range(width):
+            v = np.uint64(keys[i, j])
+            high += v * multipliers[j, 0]
+            low += v * multipliers[j, 1]
+        out[i, 0] = high
+        out[i, 1] = low
+    return out
+
+
+@njit(cache=True, nogil=True)
+def digest_windows(narrow, wide, wide_row, actions, renumber, unseen, multipliers):
+    """The digests of whole windows and their actions (``digest_rows`` of each row's narrow
+    cells, its wide cells or ``unseen`` where it has none, all through ``renumber``, then its
+    action), read in place rather than copied out whole."""
+    n, n_narrow = narrow.shape
+    n_wide = wide.shape[1]
+    out = np.zeros((n, 2), dtype=np.uint64)
+    for i in range(n):
+        high = np.uint64(0)
+        low = np.uint64(0)
+        for j in range(n_narrow):
+            v = np.uint64(renumber[narrow[i, j]])
+            high += v * multipliers[j, 0]
+            low += v * multipliers[j, 1]
+        w = wide_row[i]
+        for j in range(n_wide):
+            v = np.uint64(renumber[wide[w, j]] if w >= 0 else renumber[unseen])
+            high += v * multipliers[n_narrow + j, 0]
+            low += v * multipliers[n_narrow + j, 1]
+        v = np.uint64(np.uint16(actions[i]))
+        high += v * multipliers[n_narrow + n_wide, 0]
+        low += v * multipliers[n_narrow + n_wide, 1]
+        out[i, 0] = high
+        out[i, 1] = low
+    return out

@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 
+from schemalang.kernels import digest_rows, digest_windows
+
 OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
 TYPE_SPACE = 1 << 16  # cell types are uint16
 MERGE_EVERY = 500  # transitions between merges of the outcome counts
@@ -152,28 +154,26 @@ def _digests(keys: np.ndarray) -> np.ndarray:
     """uint64 (len(keys), 2): a 128-bit digest of each row of a uint16 matrix."""
     if keys.shape[1] > _DIGEST_WIDTH:
         raise ValueError(f"rows of more than {_DIGEST_WIDTH} entries")
-    with np.errstate(over="ignore"):
-        return keys.astype(np.uint64) @ _MULTIPLIERS[: keys.shape[1]]
+    return digest_rows(np.ascontiguousarray(keys, dtype=np.uint16), _MULTIPLIERS[: keys.shape[1]])
 
 
 def row_digests(
-    windows: WindowMatrix,
-    actions: np.ndarray,
-    renumber: np.ndarray | None = None,
-    block: int = 1 << 16,
+    windows: WindowMatrix, actions: np.ndarray, renumber: np.ndarray | None = None
 ) -> np.ndarray:
     """uint64 (rows, 2): each row's digest, as the store made it (window, then action), with
     the cell types ``renumber``ed first if given."""
-    out = np.empty((windows.n_rows, 2), dtype=np.uint64)
-    cells = np.arange(windows.size)
-    for start in range(0, windows.n_rows, block):
-        rows = np.arange(start, min(start + block, windows.n_rows))
-        types = windows.cells(rows, cells)
-        if renumber is not None:
-            types = renumber[types]
-        keys = np.concatenate([types, actions[rows, None].astype(np.uint16)], axis=1)
-        out[rows] = _digests(keys)
-    return out
+    if windows.size + 1 > _DIGEST_WIDTH:
+        raise ValueError(f"rows of more than {_DIGEST_WIDTH} entries")
+    identity = np.arange(TYPE_SPACE, dtype=np.uint16)
+    return digest_windows(
+        windows.narrow,
+        windows.wide,
+        windows.wide_row,
+        np.asarray(actions, dtype=np.int64),
+        identity if renumber is None else np.asarray(renumber, dtype=np.uint16),
+        UNSEEN_TYPE,
+        _MULTIPLIERS,
+    )
 
 
 def count_keys(keys: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -3,8 +3,9 @@
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 
-from schemalang.kernels import any_member, split_certain
+from schemalang.kernels import any_member, digest_rows, digest_windows, split_certain
 
 
 @settings(max_examples=60, deadline=None)
@@ -31,3 +32,24 @@ def test_split_certain_is_all_literals_decided_and_the_rest_s_variables(seed, n,
     expected = (lit_var < 0).all(axis=1) & definite[schemas]
     assert np.array_equal(certain, expected)
     assert lit_vars.dtype == lit_var.dtype and np.array_equal(lit_vars, lit_var[~expected])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 20), st.integers(1, 6), st.integers(0, 4))
+def test_window_digests_are_the_linear_hashes_of_the_whole_rows(seed, n, n_narrow, n_wide):
+    rng = np.random.default_rng(seed)
+    full = rng.integers(0, 9, (n, n_narrow + n_wide)).astype(np.uint16)
+    full[rng.random(n) < 0.4, n_narrow:] = UNSEEN_TYPE  # rows that see only the narrow part
+    windows = WindowMatrix.from_full(full, n_narrow)
+    actions = rng.integers(0, 3, n)
+    renumber = rng.permutation(9).astype(np.uint16)
+    renumber[UNSEEN_TYPE] = UNSEEN_TYPE
+    keys = np.concatenate([renumber[windows.full()], actions[:, None].astype(np.uint16)], axis=1)
+    multipliers = rng.integers(0, 2**64 - 1, (keys.shape[1], 2), dtype=np.uint64, endpoint=True)
+    with np.errstate(over="ignore"):
+        expected = keys.astype(np.uint64) @ multipliers
+    assert np.array_equal(digest_rows(keys, multipliers), expected)
+    got = digest_windows(
+        windows.narrow, windows.wide, windows.wide_row, actions, renumber, UNSEEN_TYPE, multipliers
+    )
+    assert np.array_equal(got, expected)
