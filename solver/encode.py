@@ -19,7 +19,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from schemalang.solver.unroll import Step, Unrolled, prev_vars, take, unique
+from schemalang.solver.sorted_values import unique
+from schemalang.solver.unroll import Step, Unrolled, prev_vars, take
 
 Clause = list[int]
 

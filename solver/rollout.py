@@ -7,7 +7,8 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 import numpy as np
-from schemalang.solver.unroll import Firings, extended_flat, unique
+from schemalang.solver.sorted_values import unique
+from schemalang.solver.unroll import Firings, extended_flat
 
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
 

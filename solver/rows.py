@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from schemalang.solver.sorted_values import unique
 from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 
 from schemalang.kernels import digest_rows, digest_windows
@@ -52,9 +53,9 @@ class CellTypes:
             return np.zeros(0, dtype=np.uint16)
         packed = np.packbits(cells, axis=1)
         keys = np.ascontiguousarray(packed).view(np.dtype((np.void, packed.shape[1]))).ravel()
-        unique, inverse = np.unique(keys, return_inverse=True)
-        mapped = np.empty(len(unique), dtype=np.uint16)
-        for i, key in enumerate(unique):
+        distinct, inverse = np.unique(keys, return_inverse=True)
+        mapped = np.empty(len(distinct), dtype=np.uint16)
+        for i, key in enumerate(distinct):
             raw = key.tobytes()
             type_id = self.keys.get(raw)
             if type_id is None:
@@ -178,9 +179,9 @@ def row_digests(
 
 def count_keys(keys: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The distinct keys, ascending, and the sum of ``counts`` of each."""
-    unique, inverse = np.unique(keys, return_inverse=True)
-    summed = np.bincount(inverse.ravel(), weights=counts, minlength=len(unique))
-    return unique, summed.astype(np.int64)
+    distinct, inverse = np.unique(keys, return_inverse=True)
+    summed = np.bincount(inverse.ravel(), weights=counts, minlength=len(distinct))
+    return distinct, summed.astype(np.int64)
 
 
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
@@ -278,7 +279,7 @@ class RowStore:
             # windows that changed since the previous frame, and cells whose own value changes
             cells = self._near(self._changed_before, grid)
             if changed_cells.size:
-                cells = np.union1d(cells, changed_cells)
+                cells = unique(np.concatenate((cells, changed_cells)))
         row_ids = self._rows(grid, cells, action)
         outcome = row_ids * TYPE_SPACE + next_grid.ravel()[cells].astype(np.int64)
         if masked is not None and masked.size:
@@ -287,7 +288,7 @@ class RowStore:
         self._recent.append(outcome)
         if len(self._recent) >= MERGE_EVERY:
             self._merge()
-        self.bags.append(np.unique(row_ids).astype(np.int32))
+        self.bags.append(unique(row_ids).astype(np.int32))
         self.step_rewards.append(int(np.sign(reward)))
         self.transitions += 1
         self.occurrences += len(cells)
@@ -316,7 +317,7 @@ class RowStore:
         narrow[:, : self.narrow_size] = True
         near = r[keep] * w + c[keep]
         seen = narrow.ravel()[keep] | self._is_wide(grid.ravel()[near])
-        return np.unique(near[seen])
+        return unique(near[seen])
 
     def _is_wide(self, types: np.ndarray) -> np.ndarray:
         """Whether cells of these types see the wide window."""

@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from schemalang.solver.sorted_values import unique
 
 from schemalang.kernels import split_certain, update_firings
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
@@ -80,17 +81,6 @@ def _group(keys: np.ndarray, members: np.ndarray, n: int) -> tuple[np.ndarray, n
     ptr = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
     return ptr, members[order]
-
-
-def unique(values: np.ndarray) -> np.ndarray:
-    """Sorted distinct values (sorting beats ``np.unique``'s hashing tenfold on these sizes)."""
-    ordered = np.sort(values)
-    if ordered.size < 2:
-        return ordered
-    keep = np.empty(ordered.size, dtype=bool)
-    keep[0] = True
-    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
-    return ordered[keep]
 
 
 def extended_flat(state: np.ndarray) -> np.ndarray:
