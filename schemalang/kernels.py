@@ -24,6 +24,40 @@ def _literal_entry(a, row, col, n_attr, cells, width, height, beyond):
     return beyond[a]
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _n_occurrences(changed, flat, value, cells, occ_ptr):
+    """Literal occurrences of the attributes of the ``changed`` entries now ``value``."""
+    n = 0
+    for e in changed:
+        if flat[e] == value:
+            a = e // cells
+            n += occ_ptr[a + 1] - occ_ptr[a]
+    return n
+
+
+@njit(cache=True, nogil=True)
+def _touched(changed, flat, value, cells, width, height, occ_ptr, occ_schema, occ_drow, occ_dcol):
+    """(schema, row, col) of the on-screen groundings with a literal on an entry of
+    ``changed`` now ``value``, once per such literal. Kept apart rather than as keys: the
+    integer divisions a key costs per grounding dominated an earlier version."""
+    total = _n_occurrences(changed, flat, value, cells, occ_ptr)
+    schemas = np.empty(total, dtype=np.int64)
+    rows = np.empty(total, dtype=np.int64)
+    cols = np.empty(total, dtype=np.int64)
+    n = 0
+    for e in changed:
+        if flat[e] != value:
+            continue
+        a, cell = e // cells, e % cells
+        row0, col0 = cell // width, cell % width
+        for o in range(occ_ptr[a], occ_ptr[a + 1]):
+            row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+            if 0 <= row < height and 0 <= col < width:
+                schemas[n], rows[n], cols[n] = occ_schema[o], row, col
+                n += 1
+    return schemas[:n], rows[:n], cols[:n]
+
+
 @njit(cache=True, nogil=True)
 def _staying(
     changed,
@@ -43,27 +77,14 @@ def _staying(
     false: through those entries' literal occurrences when they are few (a step of the forward
     pass turns off a handful of entries among thousands of firings), else by reading every
     firing's literals (a rollout step moves the whole paddle among a few hundred firings)."""
-    n_occurrences = 0
-    for e in changed:
-        if not flat[e]:
-            a = e // cells
-            n_occurrences += occ_ptr[a + 1] - occ_ptr[a]
     stays = np.ones(keys.size, dtype=np.bool_)
-    if 8 * n_occurrences < keys.size * lits.shape[1]:
-        off = np.empty(n_occurrences, dtype=np.int64)
-        n = 0
-        for e in changed:
-            if flat[e]:
-                continue
-            a, cell = e // cells, e % cells
-            row0, col0 = cell // width, cell % width
-            for o in range(occ_ptr[a], occ_ptr[a + 1]):
-                row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
-                if 0 <= row < height and 0 <= col < width:
-                    off[n] = occ_schema[o] * cells + row * width + col
-                    n += 1
-        found = np.searchsorted(keys, off[:n])
-        for k in range(n):
+    if 8 * _n_occurrences(changed, flat, False, cells, occ_ptr) < keys.size * lits.shape[1]:
+        schemas, rows, cols = _touched(
+            changed, flat, False, cells, width, height, occ_ptr, occ_schema, occ_drow, occ_dcol
+        )
+        off = schemas * cells + rows * width + cols
+        found = np.searchsorted(keys, off)
+        for k in range(off.size):
             i = found[k]
             if i < keys.size and keys[i] == off[k]:
                 stays[i] = False
@@ -110,8 +131,7 @@ def update_firings(
     occurrences) whose whole body now holds are merged in. ``scratch`` (all false, as long
     as ``flat``) is left as it was found.
 
-    Candidates are kept as (schema, row, col): the integer divisions a key would cost per
-    candidate dominated an earlier version."""
+    """
     # the firings that stay: none of their literals turned false
     stays = _staying(
         changed,
@@ -128,44 +148,35 @@ def update_firings(
         occ_dcol,
     )
     # the groundings that start: a literal turned true and the whole body holds
-    total = 0
-    for e in changed:
-        if flat[e]:
-            a = e // cells
-            total += occ_ptr[a + 1] - occ_ptr[a]
-    on = np.empty(total, dtype=np.int64)
+    schemas, rows, cols = _touched(
+        changed, flat, True, cells, width, height, occ_ptr, occ_schema, occ_drow, occ_dcol
+    )
+    on = np.empty(schemas.size, dtype=np.int64)
     n_on = 0
-    for e in changed:
-        if not flat[e]:
-            continue
-        a, cell = e // cells, e % cells
-        row0, col0 = cell // width, cell % width
-        for o in range(occ_ptr[a], occ_ptr[a + 1]):
-            row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
-            if not (0 <= row < height and 0 <= col < width):
-                continue
-            s = occ_schema[o]
-            holds = True
-            for j in range(test_attr.shape[1]):
-                b = test_attr[s, j]
-                if b >= n_attr:
-                    break  # padding sorts last
-                entry = _literal_entry(
-                    b,
-                    row + test_drow[s, j],
-                    col + test_dcol[s, j],
-                    n_attr,
-                    cells,
-                    width,
-                    height,
-                    beyond,
-                )
-                if not flat[entry]:
-                    holds = False
-                    break
-            if holds:
-                on[n_on] = s * cells + row * width + col
-                n_on += 1
+    for k in range(schemas.size):
+        row, col = rows[k], cols[k]
+        s = schemas[k]
+        holds = True
+        for j in range(test_attr.shape[1]):
+            b = test_attr[s, j]
+            if b >= n_attr:
+                break  # padding sorts last
+            entry = _literal_entry(
+                b,
+                row + test_drow[s, j],
+                col + test_dcol[s, j],
+                n_attr,
+                cells,
+                width,
+                height,
+                beyond,
+            )
+            if not flat[entry]:
+                holds = False
+                break
+        if holds:
+            on[n_on] = s * cells + row * width + col
+            n_on += 1
     on = np.sort(on[:n_on])
     # merge the staying firings and the distinct starting ones (none of which fired before)
     n_lits = lits.shape[1]
