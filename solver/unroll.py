@@ -138,7 +138,8 @@ class Firings:
         order = np.argsort(keys)
         self.keys = keys[order]
         self.lits = self.literals(self.keys)
-        self._scratch = np.zeros(self.FALSE + 1, dtype=bool)  # shared by copies; kept all false
+        # shared by copies, so two threads must not update copies at once; all false between updates
+        self._scratch = np.zeros(self.FALSE + 1, dtype=bool)
 
     def copy(self) -> Firings:
         """An independent copy (updates replace the arrays, never write into them)."""
