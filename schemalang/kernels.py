@@ -129,9 +129,7 @@ def update_firings(
     ``flat``: firings with a literal on an entry that turned false are dropped; groundings
     with a literal on one that turned true (found through the attribute's literal
     occurrences) whose whole body now holds are merged in. ``scratch`` (all false, as long
-    as ``flat``) is left as it was found.
-
-    """
+    as ``flat``) is left as it was found."""
     # the firings that stay: none of their literals turned false
     stays = _staying(
         changed,
