@@ -175,6 +175,16 @@ class Encoder:
                 self._emit_matrix(np.concatenate(([-var], members))[None, :])
                 self._r_done[t - 1][reward] = True
 
+    def entries(self, t: int, positions: np.ndarray) -> None:
+        """Define layer t's unknown entries at ``positions`` (and all they depend on)."""
+        self.sync()
+        need_x = [np.zeros(layer.unknown.size, dtype=bool) for layer in self.u.layers]
+        need_g = [np.zeros(s.g_var.size, dtype=bool) for s in self.u.steps]
+        need_x[t][positions] = True
+        if t and not self._x_done[t][positions].all():
+            self.actions_upto(t)
+            self._cone(need_x, need_g, t)
+
     # ------------------------------------------------------------------ the cone
     def _cone(self, need_x: list[np.ndarray], need_g: list[np.ndarray], latest: int) -> None:
         """Walk back from step ``latest``, marking and emitting every gate not yet emitted."""

@@ -12,19 +12,24 @@ are its methods, and each returns a :class:`PlanResult`:
 
 Rewards happen "at step t" when the network predicts them from the state after t-1 actions, so a
 plan reaching step t has t actions.
+
+With *watched* attributes (``vanishing``, the agent's ball), the last two procedures then keep
+to the fewest the steps at which the watched object disappears with no reward: the network does
+not know what it does there. That is checked by a rollout of the plan first, and encoded (where
+the object may be at every step: most of the network) only when the plan loses it.
 """
 
 from __future__ import annotations
 
 import enum
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
-from schemalang.solver.rollout import rollout
+from schemalang.solver.rollout import rollout, vanishing_attributes
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
 from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled, prev_vars
 from schemalang.solver.work import SECONDS_PER_PROPAGATION, WorkBudget, nominal_seconds
@@ -72,6 +77,7 @@ class PlanResult:
     actions: tuple[str, ...] = ()
     penalties: tuple[int, ...] = ()  # steps at which the plan takes a penalty
     unavoidable: tuple[int, ...] = ()  # steps whose penalty no plan avoids (forward pass)
+    vanishings: tuple[int, ...] = ()  # steps at which the watched object vanishes unrewarded
     earliest_possible: int | None = None  # the forward pass's lower bound on the reward step
     considered: int | None = None  # penalties were minimised over steps 1..considered
     complete: bool = True
@@ -88,6 +94,7 @@ class PlanResult:
             "actions": list(self.actions),
             "penalties": list(self.penalties),
             "unavoidable": list(self.unavoidable),
+            "vanishings": list(self.vanishings),
             "earliest_possible": self.earliest_possible,
             "considered": self.considered,
             "complete": self.complete,
@@ -150,11 +157,19 @@ class Problem:
         solver: str,
         max_groundings: int = MAX_GROUNDINGS,
         firings: Firings | None = None,
+        vanishing: tuple[int, ...] = (),
     ):
+        """``vanishing`` (attribute ids, see :func:`vanishing_attributes`): the steps at which
+        the last true entry of those attributes turns false with no reward are kept to the
+        fewest, second to the penalties (:meth:`vanished`)."""
         if horizon < 1:
             raise ValueError("the horizon must be at least 1")
         start = time.perf_counter()
         self.network = network
+        # the state's firings, kept for rollouts when vanishings are watched (the unrolling
+        # updates the ones it is given)
+        self._firings = firings.copy() if firings is not None and vanishing else None
+        self._rollouts: dict[tuple[str, ...], tuple[int, ...]] = {}
         self.unrolled = Unrolled(network, state, horizon, max_groundings, firings)
         self.state = state
         self.stats = Stats(requested_horizon=horizon, solver=solver)
@@ -167,6 +182,14 @@ class Problem:
         self.negative = np.flatnonzero(values < 0)
         self._goal: dict[int, int] = {}  # step -> cumulative "a positive reward by then"
         self._penalty: dict[int, int] = {}  # step -> "a penalty at this step" (0 = impossible)
+        self.vanishing = vanishing
+        self._watched = np.zeros(len(network.attributes), dtype=bool)
+        self._watched[list(vanishing)] = True
+        self._present: dict[int, int] = {}  # layer -> "a watched entry is true" (-1 = surely)
+        self._vanish: dict[int, int] = {}  # step -> "the watched object vanishes unrewarded"
+        # whether a plan can lose anything, a penalty or the watched object (the procedure
+        # skips avoiding losses otherwise)
+        self.penalizing = bool(self.negative.size or vanishing)
 
     @property
     def horizon(self) -> int:
@@ -256,15 +279,55 @@ class Problem:
         certain, lits = self._reward_literals(self.negative, t)
         if certain:
             return -1
-        if not lits:
-            return 0
-        for r in self.negative:
+        for r in self.negative if lits else ():
             self.encoder.rewards(int(r), range(t, t + 1))
-        if len(lits) == 1:
-            return lits[0]
+        return self._any(lits)
+
+    def _any(self, lits: list[int]) -> int:
+        """A literal equivalent to the OR of ``lits`` (0 if there are none)."""
+        if len(lits) <= 1:
+            return lits[0] if lits else 0
         p = self._new_var()
         self._sink([[-m, p] for m in lits] + [[-p, *lits]])
         return p
+
+    def vanished(self, t: int) -> int:
+        """The literal "the watched object disappears at step t, unrewarded" (0 if it cannot
+        or nothing is watched, -1 if it must)."""
+        if t not in self._vanish:
+            self._vanish[t] = self._timed_encode(self._define_vanished, t) if self.vanishing else 0
+        return self._vanish[t]
+
+    def _define_vanished(self, t: int) -> int:
+        before, after = self._watched_present(t - 1), self._watched_present(t)
+        if before == 0 or after == -1:
+            return 0
+        every = np.arange(len(self.network.rewards))
+        rewarded, lits = self._reward_literals(every, t)
+        if rewarded:
+            return 0
+        for r in every if lits else ():
+            self.encoder.rewards(int(r), range(t, t + 1))
+        conjuncts = [before] * (before > 0) + [-after] * (after > 0) + [-m for m in lits]
+        if not conjuncts:
+            return -1
+        v = self._new_var()
+        self._sink([[-v, c] for c in conjuncts] + [[v, *(-c for c in conjuncts)]])
+        return v
+
+    def _watched_present(self, t: int) -> int:
+        """The literal "some watched entry is true in layer t" (0 if none can be, -1 if one
+        must)."""
+        if t not in self._present:
+            self._reach(t)
+            layer = self.unrolled.layers[t]
+            if layer.must_count[self._watched].any():
+                self._present[t] = -1
+            else:
+                where = np.flatnonzero(self._watched[layer.unknown // self.unrolled.cells])
+                self.encoder.entries(t, where)
+                self._present[t] = self._any(self._solver_ids(layer.var[where]))
+        return self._present[t]
 
     def _folded_clauses(self) -> int:
         """Clauses of the whole unrolled network after folding (as if every gate were emitted)."""
@@ -309,6 +372,21 @@ class Problem:
         return tuple(
             t for t in range(1, upto + 1) if self.penalty(t) == -1 or self.penalty(t) in true
         )
+
+    def _imagined_vanishings(self, actions: tuple[str, ...], upto: int) -> tuple[int, ...]:
+        """The steps (up to ``upto``) at which the watched object vanishes unrewarded when
+        ``actions`` are played: by rollout, which is much cheaper than encoding where the
+        object is at every step (most plans lose nothing, and then nothing more is asked)."""
+        if not self.vanishing:
+            return ()
+        actions = tuple(actions[:upto])
+        if actions not in self._rollouts:
+            firings = self._firings.copy() if self._firings is not None else None
+            _, rewards = rollout(
+                self.network, self.state, actions, firings, vanishing=self.vanishing
+            )
+            self._rollouts[actions] = tuple(t for t, r in enumerate(rewards, 1) if r[-1])
+        return self._rollouts[actions]
 
     def _finish(self, result: PlanResult) -> PlanResult:
         stats = replace(self.stats)
@@ -391,6 +469,7 @@ class Problem:
             return self._finish(PlanResult(Status.UNREACHABLE, unavoidable=unavoidable))
         best = (self._actions(span), self._penalties_in_model(span))
         complete = span == wanted or not self.unrolled.out_of_time
+        held: list[int] = []  # assumptions that keep the fewest penalties found
         if free:
             totalizer = ITotalizer(lits=free, ubound=len(free), top_id=self.encoder.vars.top)
             self.encoder.vars.top = totalizer.top_id
@@ -404,7 +483,15 @@ class Problem:
                 if not answer:
                     break
                 best = (self._actions(span), self._penalties_in_model(span))
+            k = len(best[1]) - len(unavoidable)
+            held = [-totalizer.rhs[k]] if k < len(free) else []
             totalizer.delete()
+        if complete and self._imagined_vanishings(best[0], span):
+            if not self.sat.has_model:  # the last tightening failed: the best plan again
+                self.sat.solve([*base, *held], None)
+            complete = self._fewest_vanishings([*base, *held], span, deadline)
+            if self.sat.has_model:
+                best = (self._actions(span), self._penalties_in_model(span))
         return self._finish(
             PlanResult(
                 status,
@@ -414,6 +501,7 @@ class Problem:
                 unavoidable=unavoidable,
                 considered=span,
                 complete=complete,
+                vanishings=self._imagined_vanishings(best[0], span),
             )
         )
 
@@ -447,24 +535,114 @@ class Problem:
             answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
             if answer is None:
                 complete = False
-            if answer:
+            if answer and self.vanishing:
+                complete = self._fewest_vanishings(
+                    [*kept, -p],
+                    t,
+                    deadline,
+                    lambda held, p=p, t=t: self._with_slack([*kept, *held], p, t, deadline),
+                )
+            elif answer:
                 self._with_slack(kept, p, t, deadline)
             if answer is not False:
                 span = t if answer else t - 1
                 break
             kept.append(p)  # taken by every plan that keeps the earlier choices
+        else:  # no penalty left to avoid: the fewest vanishings over the horizon
+            if not self.sat.has_model:  # a model that keeps the choices made
+                self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
+            if self.vanishing:
+                complete = self._fewest_vanishings(kept, span, deadline)
         if not self.sat.has_model:  # take a model that keeps the choices made
             self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
+        actions = self._actions(len(self.unrolled.steps))
         return self._finish(
             PlanResult(
                 Status.UNREACHABLE,
-                actions=self._actions(len(self.unrolled.steps)),
+                actions=actions,
                 penalties=self._penalties_in_model(span),
                 unavoidable=tuple(unavoidable),
                 considered=span,
                 complete=complete,
+                vanishings=self._imagined_vanishings(actions, span),
             )
         )
+
+    def _fewest_vanishings(
+        self,
+        assumptions: list[int],
+        upto: int,
+        deadline: _Deadline,
+        choose: Callable[[list[int]], None] | None = None,
+    ) -> bool:
+        """Among the plans that satisfy ``assumptions``, one where the watched object vanishes
+        unrewarded (:meth:`vanished`) at the fewest steps of 1..``upto``: a second objective
+        after the penalties, for a vanishing is the network not knowing, which is better than
+        a known penalty (a ball caught where the network knows no bounce is usually still
+        caught) and worse than a known escape. ``choose(extra)`` picks the plan under
+        ``assumptions + extra`` (at least once; default: the model in hand, else any model of
+        them); the solver's model is a plan of ``assumptions`` when this is called, and the
+        plan chosen when it returns. False when the budget cut the search short (the plan is
+        then the best found).
+
+        Encoding where the object may be at every step is most of the network, so the
+        vanishings are encoded lazily: only at the steps where some plan tried lost it. The
+        fewest over those steps is a lower bound on the fewest over all steps; a plan that
+        meets it is optimal, and one that does not vanishes at a step not yet encoded."""
+
+        def any_model(extra: list[int]) -> None:
+            self.sat.solve([*assumptions, *extra], None)
+
+        chosen = choose is None  # the model in hand will do, if it loses no more than needed
+        choose = choose or any_model
+        watched: set[int] = set()
+        fewest, held = 0, []  # over the watched steps
+        while self.sat.has_model:
+            steps = self._imagined_vanishings(self._actions(upto), upto)
+            if len(steps) <= fewest and chosen:
+                return True
+            if len(steps) <= fewest:  # before the first choice: see what it picks
+                choose(held)
+                chosen = True
+                continue
+            watched.update(steps)
+            lits = [self.vanished(t) for t in sorted(watched)]
+            free = [v for v in lits if v > 0]
+            count, held, complete = self._fewest_true(free, assumptions, deadline)
+            if not self.sat.has_model:  # the last tightening failed: a model of the best
+                self.sat.solve([*assumptions, *held], None)
+            choose(held)
+            chosen = True
+            if not complete:
+                return False
+            fewest = count + lits.count(-1)
+        return False
+
+    def _fewest_true(
+        self, lits: list[int], assumptions: list[int], deadline: _Deadline
+    ) -> tuple[int, list[int], bool]:
+        """The fewest of ``lits`` true under ``assumptions`` (a totalizer, tightened after each
+        model), the assumptions that hold them there, and whether that minimum was proven."""
+        answer = self.sat.solve(assumptions, **deadline.solver_limits())
+        if not answer:
+            return 0, [], answer is False
+        true = self.sat.true_set()
+        count = sum(v in true for v in lits)
+        totalizer = ITotalizer(lits=lits, ubound=len(lits), top_id=self.encoder.vars.top)
+        self.encoder.vars.top = totalizer.top_id
+        self._sink(totalizer.cnf.clauses)
+        held = [-totalizer.rhs[count]] if count < len(lits) else []
+        while count:
+            answer = self.sat.solve(
+                [*assumptions, -totalizer.rhs[count - 1]], **deadline.solver_limits()
+            )
+            if not answer:
+                break
+            true = self.sat.true_set()
+            count = sum(v in true for v in lits)
+            held = [-totalizer.rhs[count]]
+        totalizer.delete()
+        return count, held, answer is not None
 
     SLACK = (8, 4)  # idle steps tried before a penalty decided at its own step, most first
 
@@ -535,7 +713,7 @@ class Problem:
         found with the rest."""
         deadline = self._deadline(timeout)
         first = self._earliest(deadline.share(self.REWARD_SEARCH_SHARE))
-        if first.status is Status.TIMEOUT and self.negative.size:
+        if first.status is Status.TIMEOUT and self.penalizing:
             # no reward found in the time the search had: the best answer left is a plan that
             # avoids penalties, made with the rest of the time (still marked a timeout)
             avoided = self._avoid_earliest(deadline)
@@ -545,7 +723,7 @@ class Problem:
         if first.status is Status.TIMEOUT:
             return first
         if first.reachable:
-            if not self.negative.size:
+            if not self.penalizing:
                 return first
             kept = self._fewest(first.step, deadline)
             if kept.status is Status.TIMEOUT:  # keep the reward plan found, marked incomplete
@@ -553,7 +731,7 @@ class Problem:
                 return self._finish(first)
             kept.earliest_possible = first.earliest_possible
             return kept
-        if not self.negative.size:
+        if not self.penalizing:
             return first
         avoided = self._avoid_earliest(deadline)
         if avoided.status is Status.TIMEOUT:
@@ -589,12 +767,17 @@ class Planner:
         horizon: int = 50,
         solver: str = DEFAULT_SOLVER,
         max_groundings: int = MAX_GROUNDINGS,
+        vanishing: Sequence[str] = (),
     ):
+        """``vanishing``: names of attributes whose disappearing unrewarded the queries keep to
+        the fewest steps, second to penalties, and :meth:`imagine` marks (see
+        :func:`vanishing_attributes`)."""
         SatSolver(solver).close()  # refuse a bad solver name now, not at the first query
         self.network = network
         self.horizon = horizon
         self.solver = solver
         self.max_groundings = max_groundings
+        self.vanishing = vanishing_attributes(network, vanishing)
 
     def problem(
         self, state: np.ndarray, horizon: int | None = None, firings: Firings | None = None
@@ -602,7 +785,9 @@ class Planner:
         """The state unrolled for ``horizon`` steps; use it as a context manager. ``firings``
         of ``state`` (see :class:`FiringsTracker`) save evaluating every grounding."""
         h = horizon or self.horizon
-        return Problem(self.network, state, h, self.solver, self.max_groundings, firings)
+        return Problem(
+            self.network, state, h, self.solver, self.max_groundings, firings, self.vanishing
+        )
 
     def earliest(self, state, horizon: int | None = None, timeout: Budget = None):
         """The soonest reachable positive reward from ``state``."""
@@ -623,5 +808,6 @@ class Planner:
     def imagine(
         self, state: np.ndarray, actions, firings: Firings | None = None
     ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """The network's rollout of ``actions`` from ``state``: states and rewards per step."""
-        return rollout(self.network, state, actions, firings)
+        """The network's rollout of ``actions`` from ``state``: states and rewards per step
+        (with one more reward entry, the watched object vanishing, if the planner has any)."""
+        return rollout(self.network, state, actions, firings, vanishing=self.vanishing)

@@ -78,6 +78,14 @@ class Trajectory(Sequence[np.ndarray]):
         return out
 
 
+def vanishing_attributes(network: Network, names: Sequence[str]) -> tuple[int, ...]:
+    """The ids of the attributes ``names`` that the network has (the others are skipped): an
+    object that should never disappear unrewarded (a ball leaves play with a penalty), so that
+    its disappearing in the network's imagination means the network does not know what it
+    does next."""
+    return tuple(network.attributes.index(n) for n in names if n in network.attributes)
+
+
 def rollout(
     network: Network,
     state: np.ndarray,
@@ -85,11 +93,17 @@ def rollout(
     firings: Firings | None = None,
     *,
     until_reward: bool = False,
+    vanishing: Sequence[int] = (),
 ) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
     updates) save evaluating every grounding of the first state. With ``until_reward`` the
-    rollout ends after the first step with any reward."""
+    rollout ends after the first step with any reward.
+
+    With ``vanishing`` (attribute ids), each step's rewards carry one more entry, true at the
+    step where the last true entry of those attributes turns false with no reward: the network
+    lost track of the object (see :func:`vanishing_attributes`); ``until_reward`` stops there
+    too."""
     network._check_state(state)
     shape = state.shape
     n_cells = shape[1] * shape[2]
@@ -98,6 +112,9 @@ def rollout(
     kind, head = network.head_kind, network.head_index
     states, rewards = Trajectory(state), []
     mismatched = network.derived_mismatches(flat, n_cells)
+    watched = np.zeros(len(network.attributes), dtype=bool)
+    watched[list(vanishing)] = True
+    present = int(state[watched].sum())
     for action in actions:
         a = network.action_id(action)
         schema, cell = np.divmod(firings.keys, n_cells)
@@ -125,6 +142,10 @@ def rollout(
         mismatched = mismatched[:0]
         reward = np.zeros(len(network.rewards), dtype=bool)
         reward[head[schema[k == REWARD]]] = True
+        if vanishing:
+            mine = changed[watched[changed // n_cells]]
+            was_present, present = present, present + 2 * int(flat[mine].sum()) - mine.size
+            reward = np.append(reward, was_present > 0 and present == 0 and not reward.any())
         states.append_change(changed, flat[changed])
         rewards.append(reward)
         if until_reward and reward.any():

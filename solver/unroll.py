@@ -32,6 +32,7 @@ class Layer:
 
     unknown: np.ndarray  # sorted flat indices
     var: np.ndarray  # SAT variable of each unknown entry
+    must_count: np.ndarray  # per attribute, its entries true whatever the actions
 
 
 @dataclass
@@ -244,7 +245,8 @@ class Unrolled:
         self._may = self._must.copy()
         # ``firings`` of ``state`` given by the caller save the full evaluation (it is updated)
         self._firings = firings if firings is not None else Firings(network, state)
-        self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64))]
+        must_count = state.reshape(n_attr, -1).sum(axis=1, dtype=np.int64)
+        self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64), must_count)]
         self.steps: list[Step] = []
         self.top = 0  # the highest variable id in use
         self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int32)  # entry -> index in layer
@@ -335,6 +337,11 @@ class Unrolled:
             candidates, was_must, was_may, now_must, now_may = self._derived_step(
                 derived_now, candidates, was_must, was_may, now_must, now_may
             )
+        must_count = layer.must_count + np.bincount(
+            candidates // cells,
+            weights=now_must.astype(np.int64) - was_must,
+            minlength=layer.must_count.size,
+        ).astype(np.int64)
         unknown = now_may & ~now_must
         next_unknown = candidates[unknown]
         is_derived = network.is_derived[next_unknown // cells]
@@ -405,7 +412,7 @@ class Unrolled:
         self.top = top
         var_of[layer.unknown] = -1
         firings.update(candidates[now_may != was_may], flat_may)
-        self.layers.append(Layer(next_unknown, x_var))
+        self.layers.append(Layer(next_unknown, x_var, must_count))
 
     def _derived_step(self, derived_now, candidates, was_must, was_may, now_must, now_may):
         """The derived attributes once their members' next-layer entries are written, where a

@@ -13,7 +13,7 @@ from schemalang.solver.plan import Planner, Status
 from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SatSolver
-from schemalang.solver.unroll import Firings
+from schemalang.solver.unroll import Firings, Unrolled
 from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
@@ -68,19 +68,10 @@ def problems(draw, derived: bool | None = None):
 
 def brute_force(network, state, horizon):
     """(actions, positive-reward steps, penalty steps) for every action sequence."""
-    positive = network.reward_values > 0
-    negative = network.reward_values < 0
-    out = []
-    for actions in itertools.product(ACTIONS, repeat=horizon):
-        s, pos, neg = state, [], []
-        for t, action in enumerate(actions, start=1):
-            s, rewards = network.predict(s, action)
-            if rewards[positive].any():
-                pos.append(t)
-            if rewards[negative].any():
-                neg.append(t)
-        out.append((actions, pos, neg))
-    return out
+    return [
+        (actions, *rollout(network, state, actions)[1:])
+        for actions in itertools.product(ACTIONS, repeat=horizon)
+    ]
 
 
 def rollout(network, state, actions):
@@ -93,6 +84,18 @@ def rollout(network, state, actions):
         if rewards[network.reward_values < 0].any():
             neg.append(t)
     return states, pos, neg
+
+
+def vanish_steps(network, state, actions, watched, upto=None):
+    """The steps (up to ``upto``) at which the last true entry of the ``watched`` attribute
+    ids turns false with no reward, by ``predict``."""
+    steps, s = [], state
+    for t, action in enumerate(actions[:upto], start=1):
+        nxt, rewards = network.predict(s, action)
+        if s[watched].any() and not nxt[watched].any() and not rewards.any():
+            steps.append(t)
+        s = nxt
+    return tuple(steps)
 
 
 def check_model_matches_rollout(problem, network, state, actions):
@@ -127,6 +130,19 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
 
 @SETTINGS
 @given(problems(), st.data())
+def test_a_rollout_marks_where_a_watched_object_vanishes_unrewarded(case, data):
+    program, state, horizon = case
+    network = compile_program(program)
+    actions = data.draw(st.lists(st.sampled_from(ACTIONS), min_size=1, max_size=3 * horizon))
+    _, plain = incremental_rollout(network, state, actions)
+    _, watched = incremental_rollout(network, state, actions, vanishing=(0,))
+    marked = tuple(t for t, r in enumerate(watched, start=1) if r[-1])
+    assert marked == vanish_steps(network, state, actions, [0])
+    assert all(np.array_equal(w[:-1], p) for w, p in zip(watched, plain, strict=True))
+
+
+@SETTINGS
+@given(problems(), st.data())
 def test_a_rollout_gives_the_same_states_in_any_order_of_access(case, data):
     program, state, horizon = case
     network = compile_program(program)
@@ -146,6 +162,20 @@ def test_a_rollout_gives_the_same_states_in_any_order_of_access(case, data):
     n = data.draw(st.integers(1, len(expected)))
     head = states.head(n)
     assert len(head) == n and np.array_equal(head[n - 1], expected[n - 1])
+
+
+@SETTINGS
+@given(problems())
+def test_each_layer_counts_the_entries_true_whatever_the_actions(case):
+    """The per-attribute counts the unrolling carries from layer to layer are those of its
+    "must" state (what the vanishing literals read instead of scanning the layer)."""
+    program, state, horizon = case
+    network = compile_program(program)
+    unrolled = Unrolled(network, state, horizon)
+    for t in range(1, horizon + 1):
+        unrolled.extend(t)
+        must = unrolled._must[:-2].reshape(len(network.attributes), -1)
+        assert unrolled.layers[t].must_count.tolist() == must.sum(axis=1).tolist()
 
 
 @SETTINGS
@@ -233,17 +263,19 @@ def test_an_absence_is_the_nor_and_a_presence_the_or_of_its_members():
 
 
 @SETTINGS
-@given(problems())
-def test_fewest_penalties_keeping_the_reward_equals_brute_force(case):
+@given(problems(), st.sampled_from([(), ("a",), ("a", "b")]))
+def test_fewest_penalties_keeping_the_reward_equals_brute_force(case, vanishing):
+    """Also with attributes whose vanishing unrewarded is minimised second."""
     program, state, horizon = case
     network = compile_program(program)
+    watched = [network.attributes.index(n) for n in vanishing]
     runs = brute_force(network, state, horizon)
     firsts = [pos[0] for _, pos, _ in runs if pos]
-    planner = Planner(network, horizon=horizon)
+    planner = Planner(network, horizon=horizon, vanishing=vanishing)
     with planner.problem(state) as problem:
         result = problem.decide()
         if firsts:
-            k = min(firsts)
+            k = considered = min(firsts)
             best = min(
                 len([t for t in neg if t <= k]) for _, pos, neg in runs if pos and pos[0] <= k
             )
@@ -251,20 +283,30 @@ def test_fewest_penalties_keeping_the_reward_equals_brute_force(case):
             assert result.considered == k and len(result.penalties) == best
             _, pos, neg = rollout(network, state, result.actions)
             assert pos[0] == k and tuple(t for t in neg if t <= k) == result.penalties
+            alive = [
+                actions
+                for actions, pos, neg in runs
+                if pos and pos[0] <= k and len([t for t in neg if t <= k]) == best
+            ]
         else:
             # take the penalties no plan avoids, in time order, until one can be avoided
-            alive, considered = [neg for _, _, neg in runs], horizon
+            alive, considered = runs, horizon
             for t in range(1, horizon + 1):
-                if not any(t in neg for neg in alive):
+                if not any(t in neg for _, _, neg in alive):
                     continue
-                avoiding = [neg for neg in alive if t not in neg]
+                avoiding = [run for run in alive if t not in run[2]]
                 if avoiding:
                     alive, considered = avoiding, t
                     break
             assert result.status is Status.UNREACHABLE and result.considered == considered
             _, _, neg = rollout(network, state, result.actions)
-            expected = tuple(t for t in alive[0] if t <= considered)
+            expected = tuple(t for t in alive[0][2] if t <= considered)
             assert tuple(t for t in neg if t <= considered) == expected == result.penalties
+            alive = [actions for actions, _, _ in alive]
+        # then the fewest vanishings among the plans that do as well
+        fewest = min(len(vanish_steps(network, state, a, watched, considered)) for a in alive)
+        vanished = vanish_steps(network, state, result.actions, watched, considered)
+        assert vanished == result.vanishings and len(vanished) == (fewest if vanishing else 0)
         for t in result.unavoidable:
             assert all(t in neg for _, _, neg in runs)
         assert result.complete
@@ -316,6 +358,23 @@ def test_a_tiny_budget_times_out_promptly():
     result = Planner(network, horizon=80).earliest(state, timeout=30)
     assert result.status is Status.REACHABLE and result.step == 60  # 59 moves, then the hit
     assert set(result.actions[:59]) == {"right"}
+
+
+@settings(max_examples=120, deadline=None)
+@given(problems(), st.sampled_from([0.0, 1e-7, 1e-6, 3e-6, 1e-5, 3e-5, 1e-4]))
+def test_any_budget_gives_a_plan_whose_reported_losses_are_its_own(case, seconds):
+    """Cut anywhere by the budget (the second objective, vanishings, included), a decision
+    still reports the penalties and vanishings its plan takes."""
+    program, state, horizon = case
+    network = compile_program(program)
+    planner = Planner(network, horizon=horizon, vanishing=("a",))
+    result = planner.decide(state, timeout=WorkBudget(seconds))
+    if result.actions and result.considered:
+        upto = result.considered
+        _, _, neg = rollout(network, state, result.actions)
+        assert tuple(t for t in neg if t <= upto) == result.penalties
+        watched = [network.attributes.index("a")]
+        assert vanish_steps(network, state, result.actions, watched, upto) == result.vanishings
 
 
 def test_a_work_budget_gives_the_same_answer_however_slow_the_machine():
