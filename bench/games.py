@@ -2,7 +2,7 @@
 
     python bench/games.py --model MINI.schema [--negative-model RN.schema]
                           [--variants standard,offset-paddle,...] [--episodes 8] [--seed 100]
-                          [--aim 130] [--max-frames F] [--workers 2]
+                          [--aim 130] [--vanishing ball|none] [--max-frames F] [--workers 2]
 
 Each episode is `schemalang play MODEL VARIANT --seed S` (the same agent and options), so a
 figure here is that command's; episodes run in parallel, one process per worker, and decision
@@ -17,15 +17,28 @@ import argparse
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
-from schemalang.agent.agent import AIM
+from schemalang.agent.agent import AIM, VANISHING
 from schemalang.agent.evaluation import NEGATIVE, PAPER, ZERO_SHOT
 from schemalang.agent.play import play_episode
-from schemalang.cli.common import load_network
+from schemalang.cli.common import attribute_names, load_network
 
 
-def one_episode(model: str, variant: str, seed: int, aim: int, max_frames: int | None):
+def one_episode(
+    model: str,
+    variant: str,
+    seed: int,
+    aim: int,
+    vanishing: tuple[str, ...],
+    max_frames: int | None,
+):
     episode = play_episode(
-        load_network(model, variant), variant, seed, aim=aim, max_frames=max_frames, horizon=40
+        load_network(model, variant),
+        variant,
+        seed,
+        aim=aim,
+        vanishing=vanishing,
+        max_frames=max_frames,
+        horizon=40,
     )
     return variant, seed, episode.score, episode.frames, episode.frames_per_second
 
@@ -38,6 +51,12 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=8)
     parser.add_argument("--seed", type=int, default=100, help="seed of the first episode")
     parser.add_argument("--aim", type=int, default=AIM, help=f"(default {AIM}; 0: off)")
+    parser.add_argument(
+        "--vanishing",
+        type=attribute_names,
+        default=",".join(VANISHING),
+        help=f"e.g. ball (default {','.join(VANISHING) or 'none'})",
+    )
     parser.add_argument("--max-frames", type=int, help="(default: the variation's limit)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
@@ -50,9 +69,16 @@ def main() -> None:
         for k in range(args.episodes)
     ]
     with ProcessPoolExecutor(args.workers) as pool:
-        futures = [pool.submit(one_episode, *job, args.aim, args.max_frames) for job in jobs]
+        futures = [
+            pool.submit(one_episode, *job, args.aim, args.vanishing, args.max_frames)
+            for job in jobs
+        ]
         results = [f.result() for f in futures]
-    print(f"aim {args.aim}, {args.episodes} episodes per variant from seed {args.seed}\n")
+    vanishing = ",".join(args.vanishing) or "none"
+    print(
+        f"aim {args.aim}, vanishing {vanishing}, {args.episodes} episodes per variant from seed "
+        f"{args.seed}\n"
+    )
     print("| variant | schemalang | paper | per episode | frames/s |")
     print("|---|---|---|---|---|")
     for variant in variants:

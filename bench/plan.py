@@ -2,6 +2,7 @@
 
     python bench/plan.py --model MODEL.schema [--variants standard,mini] [--horizons 25,50,100,200]
                          [--scenes 10] [--solver g4] [--compare-solvers g4,cd195,m22]
+                         [--vanishing ball]
 
 Each scene is a state of the deterministic variation after a random number of track-policy
 frames. A decision is the paper's procedure (`Problem.decide`): ground + forward pass, encode the
@@ -35,8 +36,8 @@ def scenes(variant: str, n: int, seed: int) -> list[np.ndarray]:
     return [observe_env(variant, seed + i, int(rng.integers(1, 80)))[1] for i in range(n)]
 
 
-def measure(network, states, horizon: int, solver: str) -> dict:
-    planner = Planner(network, horizon=horizon, solver=solver)
+def measure(network, states, horizon: int, solver: str, vanishing: tuple[str, ...] = ()) -> dict:
+    planner = Planner(network, horizon=horizon, solver=solver, vanishing=vanishing)
     rows = []
     for state in states:
         start = time.perf_counter()
@@ -67,6 +68,11 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--solver", default="g4")
     parser.add_argument("--compare-solvers", default="", help="e.g. g4,cd195,m22")
+    parser.add_argument(
+        "--vanishing",
+        default="",
+        help="attributes whose vanishing unrewarded is minimised second, e.g. ball (the agent's)",
+    )
     args = parser.parse_args()
     program = schemalang.load(args.model)
     print(f"model {args.model}: {len(program.schemas)} schemas; solver {args.solver}")
@@ -77,11 +83,12 @@ def main() -> None:
     print(header)
     print("|" + "---|" * 11)
     horizons = [int(h) for h in args.horizons.split(",")]
+    vanishing = tuple(n for n in args.vanishing.split(",") if n)
     for variant in args.variants.split(","):
         network = schemalang.compile_program(program, vocabulary_of(variant))
         states = scenes(variant, args.scenes, args.seed)
         for horizon in horizons:
-            m = measure(network, states, horizon, args.solver)
+            m = measure(network, states, horizon, args.solver, vanishing)
             print(
                 f"| {variant} | {horizon} | {m['answered']:.0f} | {m['unrolled']:.0f} "
                 f"| {m['naive']:.3g} "

@@ -344,12 +344,12 @@ for part in ("p0", "p1", "p2"):
     )
 
 
-def catch_world(parts: tuple[str, ...]) -> tuple[PlanningAgent, np.ndarray]:
+def catch_world(parts: tuple[str, ...], program: str = CATCH) -> tuple[PlanningAgent, np.ndarray]:
     """A ball falling down column 7 of a 10 x 15 world onto a paddle of ``parts`` at columns
     2.. of the bottom row; a ball caught on the paddle's middle rises straight into the target
     above column 7 (reward at step 17), caught on an end part it rises diagonally, past it.
     Horizon 12: the fall (penalty at step 10) is in sight, the reward is not."""
-    network = schemalang.compile_program(schemalang.parse(CATCH), CATCH_ATTRIBUTES)
+    network = schemalang.compile_program(schemalang.parse(program), CATCH_ATTRIBUTES)
     state = np.zeros((len(CATCH_ATTRIBUTES), 10, 15), dtype=bool)
     attribute = CATCH_ATTRIBUTES.index
     state[attribute("b"), 0, 7] = True
@@ -382,6 +382,25 @@ def test_aiming_refuses_a_catch_that_a_one_step_slip_would_lose():
     _, rewards = agent.planner.imagine(state, [right] * 4 + [noop] * 13)
     assert rewards[16].any() and not any(r.any() for r in rewards[:16])
     assert agent.aim_plan(state, [right] * 3 + [noop] * 9) is None
+
+
+def test_a_plan_keeps_the_ball_where_the_network_knows_what_it_does_next():
+    """Without a schema for a ball rising off the paddle's left end, a catch there makes the
+    ball vanish from the network's imagination: catching it on the middle (three moves) or
+    the left end (four) avoid the fall alike, and the planner takes the catch it can follow."""
+    agent, state = catch_world(("p0", "p1"), CATCH.replace("schema rises_left", "# "))
+    ball = ("b", "u0", "u1", "u2")
+    planner = Planner(agent.network, horizon=12, vanishing=ball)
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    _, rewards = planner.imagine(state, [right] * 4 + [noop] * 8)
+    assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [10]  # vanished
+    assert not rewards[9][: len(agent.network.rewards)].any()
+    result = planner.decide(state)
+    assert result.penalties == () and result.vanishings == ()
+    _, rewards = planner.imagine(state, list(result.actions))
+    assert not any(r.any() for r in rewards[:12])
+    plain = Planner(agent.network, horizon=12).decide(state)
+    assert plain.penalties == () and plain.vanishings == ()  # nothing watched, none counted
 
 
 def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon():

@@ -104,6 +104,12 @@ def test_goals_plan_and_avoid_and_env_states(model, capsys):
     assert code in (0, 1) and out.startswith("penalties at t=")
 
 
+def test_vanishings_are_reported_when_watched(model, scene, capsys):
+    args = ["query", str(model), str(scene), "--horizon", "60", "--goal", "plan", "--json"]
+    assert main([*args, "--vanishing", "ball"]) == 0
+    assert json.loads(capsys.readouterr().out)["vanishings"] == []  # the brick hit comes first
+
+
 @pytest.mark.parametrize(
     "extra, code, message",
     [
@@ -111,6 +117,7 @@ def test_goals_plan_and_avoid_and_env_states(model, capsys):
         (["--env", "mini", "--solver", "nope"], 2, "unknown solver"),
         (["--env", "mini", "--solver", "ks"], 2, "ignores assumptions"),
         (["--env", "no-such-env"], 2, "unknown"),
+        (["--env", "mini", "--vanishing", "bal"], 2, "the model has no attribute bal"),
     ],
 )
 def test_usage_errors(model, extra, code, message, capsys):

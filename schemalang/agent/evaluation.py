@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 import schemalang
-from schemalang.agent.agent import AIM
+from schemalang.agent.agent import AIM, VANISHING
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
@@ -52,6 +52,7 @@ class Protocol:
     horizon: int = 40
     decision_budget: float = 1.0
     aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
+    vanishing: tuple[str, ...] = VANISHING  # what a plan must not lose from the model's sight
     policy: str = "explore"
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
@@ -116,6 +117,7 @@ def _play(protocol: Protocol, model: Path, variant: str, seed: int) -> tuple[lis
             horizon=protocol.horizon,
             decision_budget=protocol.decision_budget,
             aim=protocol.aim,
+            vanishing=protocol.vanishing,
         )
         scores.append(episode.score)
         frames, seconds = frames + episode.frames, seconds + episode.wall_time
@@ -230,7 +232,9 @@ def markdown_table(results: Results) -> str:
     lines = [
         training + f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
         f"horizon {p['horizon']}, {p['decision_budget']:g} nominal second(s) of work per "
-        "decision, " + (f"aiming up to {p['aim']} steps ahead." if p.get("aim") else "no aiming."),
+        "decision, "
+        + (f"aiming up to {p['aim']} steps ahead" if p.get("aim") else "no aiming")
+        + (f", avoiding {', '.join(p['vanishing'])} vanishing." if p.get("vanishing") else "."),
         "",
         "| variant | schemalang (mean ± std over seeds) | paper (Schema Networks) | random | "
         "oracle planner |",

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemalang.agent.agent import AIM, PlanningAgent
+from schemalang.agent.agent import AIM, VANISHING, PlanningAgent
 from schemalang.envs import make, resolve
 from schemalang.envs.engine import BreakoutEngine
 from schemalang.network import Network
@@ -44,6 +44,7 @@ def play_episode(
     decision_budget: float | None = 1.0,
     wall_clock: bool = False,
     aim: int = AIM,
+    vanishing: tuple[str, ...] = VANISHING,
     on_frame: Callable[[np.ndarray], None] | None = None,
     watch: Callable[[BreakoutEngine, float], None] | None = None,
 ) -> Episode:
@@ -61,6 +62,7 @@ def play_episode(
         wall_clock=wall_clock,
         seed=seed,
         aim=aim,
+        vanishing=vanishing,
     )
     start = time.perf_counter()
     observation, info = env.reset(seed=seed)

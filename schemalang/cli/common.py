@@ -49,6 +49,12 @@ def reach_pair(text: str) -> tuple[int, int]:
     return pair
 
 
+def attribute_names(text: str) -> tuple[str, ...]:
+    """A comma-separated list of attribute names; ``none`` (or nothing) for none."""
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    return () if names == ("none",) else names
+
+
 def positive_int(text: str) -> int:
     value = int(text)
     if value < 1:

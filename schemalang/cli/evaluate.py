@@ -11,6 +11,8 @@ from schemalang.cli.common import emit_json, nonnegative_int, positive_int
 
 
 def register(subparsers) -> None:
+    from schemalang.cli.play import add_vanishing_argument
+
     parser = subparsers.add_parser(
         "eval",
         help="train on Mini, play the variations zero-shot; write the tables (quick by default)",
@@ -33,6 +35,7 @@ def register(subparsers) -> None:
         metavar="STEPS",
         help="aim up to STEPS ahead beyond the horizon (see play --aim; 0: off)",
     )
+    add_vanishing_argument(parser, None)
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
     parser.add_argument(
         "--negative-models", nargs="+", type=Path, help="trained RandomNegative models"
@@ -54,6 +57,7 @@ def run(args: argparse.Namespace) -> int:
         "max_frames": args.max_frames,
         "horizon": args.horizon,
         "aim": args.aim,
+        "vanishing": args.vanishing,
     }
     given = {k: v for k, v in overrides.items() if v is not None}
     protocol = dataclasses.replace(protocol, **given)

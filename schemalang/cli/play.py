@@ -5,11 +5,31 @@ from __future__ import annotations
 import argparse
 import statistics
 
-from schemalang.cli.common import emit_json, load_network, nonnegative_int, positive_int
+from schemalang.cli.common import (
+    attribute_names,
+    emit_json,
+    load_network,
+    nonnegative_int,
+    positive_int,
+)
+
+
+def add_vanishing_argument(parser: argparse.ArgumentParser, default: str | None) -> None:
+    from schemalang.agent.agent import VANISHING
+
+    parser.add_argument(
+        "--vanishing",
+        type=attribute_names,
+        default=default,
+        metavar="ATTRS",
+        help="attributes (comma-separated, e.g. ball) whose vanishing from the model's "
+        "imagination with no reward the planner avoids, second to penalties: the model does "
+        f"not know what the ball does there; none: off (default {','.join(VANISHING) or 'none'})",
+    )
 
 
 def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
-    from schemalang.agent.agent import AIM
+    from schemalang.agent.agent import AIM, VANISHING
     from schemalang.solver.sat import DEFAULT_SOLVER
 
     parser.add_argument("--horizon", type=positive_int, default=40, help="T (default 40)")
@@ -36,6 +56,7 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         f"idle) that the model foresees reaching one soonest, up to STEPS ahead; 0: off "
         f"(default {AIM})",
     )
+    add_vanishing_argument(parser, ",".join(VANISHING))
     parser.add_argument(
         "--deterministic", action="store_true", help="no paddle slip, no bounce resampling"
     )
@@ -94,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
             decision_budget=args.decision_budget,
             wall_clock=args.wall_clock,
             aim=args.aim,
+            vanishing=args.vanishing,
             on_frame=frames.append if frames is not None and k == 0 else None,
         )
         episodes.append(episode)

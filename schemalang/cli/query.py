@@ -5,7 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from schemalang.cli.common import emit_json, load_network, nonnegative_int, positive_int
+from schemalang.cli.common import (
+    attribute_names,
+    emit_json,
+    load_network,
+    nonnegative_int,
+    positive_int,
+)
 from schemalang.errors import EXIT_OK, EXIT_TIMEOUT, EXIT_UNREACHABLE, UsageError
 
 GOALS = {
@@ -44,6 +50,15 @@ def register(subparsers) -> None:
         "--solver",
         default=DEFAULT_SOLVER,
         help=f"python-sat solver (default {DEFAULT_SOLVER}; known: {', '.join(solver_names())})",
+    )
+    parser.add_argument(
+        "--vanishing",
+        type=attribute_names,
+        default=(),
+        metavar="ATTRS",
+        help="for avoid and plan: also keep the plans where these attributes' last entry "
+        "turns false with no reward to the fewest, second to penalties (the agent's: ball; "
+        "default none)",
     )
     parser.add_argument("--timeout", type=float, default=None, help="seconds (default: none)")
     parser.add_argument("--dimacs", metavar="FILE", help='write the CNF of "a reward by T"')
@@ -87,6 +102,8 @@ def _answer(result, goal: str, horizon: int) -> str:
     if goal != "reward" and (result.actions or result.penalties):
         taken = ", ".join(map(str, result.penalties)) or "none"
         lines.append(f"penalties at t= {taken} (unavoidable: {len(result.unavoidable)})")
+    if result.vanishings:
+        lines.append("vanishes at t= " + ", ".join(map(str, result.vanishings)))
     if result.actions:
         lines.append("actions: " + " ".join(result.actions))
     if not result.complete:
@@ -112,7 +129,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         env, state = observe_env(args.env, args.seed, args.steps)
     network = load_network(args.model, env.unwrapped.name)
-    planner = Planner(network, horizon=args.horizon, solver=args.solver)
+    unknown = [n for n in args.vanishing if n not in network.attributes]
+    if unknown:
+        raise UsageError(f"--vanishing: the model has no attribute {', '.join(unknown)}")
+    planner = Planner(network, horizon=args.horizon, solver=args.solver, vanishing=args.vanishing)
     with planner.problem(state) as problem:
         if args.dimacs:
             problem.record_clauses()
