@@ -770,8 +770,7 @@ class Planner:
         vanishing: Sequence[str] = (),
     ):
         """``vanishing``: names of attributes whose disappearing unrewarded the queries keep to
-        the fewest steps, second to penalties, and :meth:`imagine` marks (see
-        :func:`vanishing_attributes`)."""
+        the fewest steps, second to penalties (see :func:`vanishing_attributes`)."""
         SatSolver(solver).close()  # refuse a bad solver name now, not at the first query
         self.network = network
         self.horizon = horizon
@@ -808,6 +807,5 @@ class Planner:
     def imagine(
         self, state: np.ndarray, actions, firings: Firings | None = None
     ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """The network's rollout of ``actions`` from ``state``: states and rewards per step
-        (with one more reward entry, the watched object vanishing, if the planner has any)."""
-        return rollout(self.network, state, actions, firings, vanishing=self.vanishing)
+        """The network's rollout of ``actions`` from ``state``: states and rewards per step."""
+        return rollout(self.network, state, actions, firings)

@@ -9,6 +9,7 @@ import pytest
 from schemalang.envs import constants as C
 from schemalang.envs import make
 from schemalang.solver.plan import Planner
+from schemalang.solver.rollout import rollout
 
 import schemalang
 from schemalang.agent import agent as agent_module
@@ -392,12 +393,13 @@ def test_a_plan_keeps_the_ball_where_the_network_knows_what_it_does_next():
     ball = ("b", "u0", "u1", "u2")
     planner = Planner(agent.network, horizon=12, vanishing=ball)
     right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
-    _, rewards = planner.imagine(state, [right] * 4 + [noop] * 8)
+    watched = planner.vanishing
+    _, rewards = rollout(agent.network, state, [right] * 4 + [noop] * 8, vanishing=watched)
     assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [10]  # vanished
     assert not rewards[9][: len(agent.network.rewards)].any()
     result = planner.decide(state)
     assert result.penalties == () and result.vanishings == ()
-    _, rewards = planner.imagine(state, list(result.actions))
+    _, rewards = rollout(agent.network, state, result.actions, vanishing=watched)
     assert not any(r.any() for r in rewards[:12])
     plain = Planner(agent.network, horizon=12).decide(state)
     assert plain.penalties == () and plain.vanishings == ()  # nothing watched, none counted

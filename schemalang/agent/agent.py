@@ -34,7 +34,7 @@ class AgentStats:
 
 AIM = 130  # steps a play aims ahead, beyond the horizon: a brick hit after the paddle's catch
 # What a plan keeps in the network's sight, second to penalties (e.g. ("ball",)): off by
-# default, for it helped MiddleWall and cost Standard (README, "Playing and evaluating")
+# default until it is measured on every variant (README, "Playing and evaluating")
 VANISHING: tuple[str, ...] = ()
 
 
@@ -63,9 +63,10 @@ class PlanningAgent:
         off), a plan that reaches no reward within the horizon is replaced by a simple one
         that the network foresees reaching one sooner, within ``aim`` steps (:meth:`aim_plan`).
         ``vanishing``: attributes whose disappearing unrewarded from the network's imagination
-        plans keep to the fewest steps, second to penalties (the network does not know what
-        the ball does there, so a plan that leads it there may lose it); a departure that
-        loses it where the plan did not is replanned."""
+        the planner keeps to the fewest steps, second to penalties (the network does not know
+        what the ball does there, so a plan that leads it there may lose it). Only the
+        decisions see it: keeping a plan after a departure and looking again go by rewards
+        and penalties alone (replanning on vanishings too played Standard worse)."""
         self.network = network
         self.planner = Planner(network, horizon=horizon, solver=solver, vanishing=vanishing)
         self.decision_budget = decision_budget
@@ -85,8 +86,7 @@ class PlanningAgent:
         self._imagined: Trajectory = Trajectory(np.zeros(0, dtype=bool))
         self._imagined_at = 0  # the imagined state the next observation should equal
         self._goal_step: int | None = None  # actions until the planned reward
-        # per step left in the plan: (a penalty, the ball vanishing) imagined
-        self._penalty_ahead: list[tuple[bool, bool]] = []
+        self._penalty_ahead: list[bool] = []  # per step left in the plan: a penalty imagined
         self._replan_in: int | None = None  # frames until a scheduled look ahead
 
     @property
@@ -127,12 +127,11 @@ class PlanningAgent:
         # departed: does the rest of the plan still do as well from here?
         n = len(self._plan)
         states, rewards = self._imagine(state, self._plan)
-        goal = rewards[self._goal_step - 1][: self.positive.size] if self._goal_step else None
-        if goal is not None and not goal[self.positive].any():
+        if self._goal_step is not None and not rewards[self._goal_step - 1][self.positive].any():
             return False
-        penalty_ahead = self._losses(rewards[:n])
-        if _totals(penalty_ahead) > _totals(self._penalty_ahead):
-            return False  # more penalties (or as many and more vanishings) than still planned
+        penalty_ahead = [bool(r[self.negative].any()) for r in rewards[:n]]
+        if sum(penalty_ahead) > sum(self._penalty_ahead):  # the ones taken already don't count
+            return False
         self._penalty_ahead = penalty_ahead
         self._imagined, self._imagined_at = states.head(n), 0
         if self._replan_in is not None:  # what comes after the plan may have come nearer
@@ -173,7 +172,7 @@ class PlanningAgent:
             if aimed is not None:
                 plan, self._goal_step = aimed, len(aimed)
         states, rewards = self._imagine(state, plan)
-        self._penalty_ahead = self._losses(rewards[: len(plan)])
+        self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
         self._replan_in = None
         if self._goal_step is None and result.actions:
             # No reward in sight: look again halfway, for one may have come into the horizon,
@@ -257,11 +256,6 @@ class PlanningAgent:
         idle = [self._noop] * self.planner.horizon
         return self.planner.imagine(state, plan + idle, self._tracker.at(state))
 
-    def _losses(self, rewards: list[np.ndarray]) -> list[tuple[bool, bool]]:
-        """Per step of an imagined rollout: (a penalty, the watched object vanishing)."""
-        n = self.negative.size
-        return [(bool(r[:n][self.negative].any()), bool(r[n:].any())) for r in rewards]
-
     def _until_in_sight(self, n: int, rewards: list[np.ndarray]) -> int:
         """Frames until the first reward or penalty the network foresees after the ``n``
         planned steps (idling after the plan) comes inside the horizon: a decision then has
@@ -271,8 +265,3 @@ class PlanningAgent:
             if rewards[t].any():  # at step t + 1 from now
                 return max(1, t + 1 - self.planner.horizon)
         return len(rewards)
-
-
-def _totals(losses: list[tuple[bool, bool]]) -> tuple[int, int]:
-    """(penalties, vanishings) of per-step losses, compared in that order."""
-    return sum(p for p, _ in losses), sum(v for _, v in losses)
