@@ -613,9 +613,12 @@ class Problem:
                 self.sat.solve([*assumptions, *held], None)
             choose(held)
             chosen = True
-            if not complete:
+            if not complete and self.sat.has_model:
                 return False
             fewest = count + lits.count(-1)
+        # the choice ran out of time without a plan: any plan that keeps the assumptions (a
+        # penalty avoided stays avoided), not the caller's fallback, which may not
+        self.sat.solve([*assumptions, *held], None)
         return False
 
     def _fewest_true(
