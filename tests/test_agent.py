@@ -204,6 +204,9 @@ def test_play_cli_prints_scores_json_and_records_a_gif(tmp_path, capsys):
     assert main([*args, "--episodes", "2"]) == 0
     out = capsys.readouterr().out
     assert out.count("episode ") == 2 and "mean" in out
+    assert main([*args, "--vanishing", "ball"]) == 0
+    assert main([*args, "--vanishing", "bal"]) == 2
+    assert "the model has no attribute bal" in capsys.readouterr().err
 
 
 def test_watching_an_episode_sees_every_step_and_changes_nothing():

@@ -55,6 +55,15 @@ def attribute_names(text: str) -> tuple[str, ...]:
     return () if names == ("none",) else names
 
 
+def check_attributes(option: str, names: tuple[str, ...], attributes) -> None:
+    """A usage error naming the ``names`` that are not among ``attributes``."""
+    from schemalang.errors import UsageError
+
+    unknown = [n for n in names if n not in attributes]
+    if unknown:
+        raise UsageError(f"{option}: the model has no attribute {', '.join(unknown)}")
+
+
 def positive_int(text: str) -> int:
     value = int(text)
     if value < 1:

@@ -7,7 +7,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from schemalang.cli.common import emit_json, nonnegative_int, positive_int
+from schemalang.cli.common import check_attributes, emit_json, nonnegative_int, positive_int
 
 
 def register(subparsers) -> None:
@@ -59,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
         "aim": args.aim,
         "vanishing": args.vanishing,
     }
+    if args.vanishing:
+        from schemalang.agent.collect import vocabulary_of
+
+        check_attributes("--vanishing", args.vanishing, vocabulary_of("mini"))
     given = {k: v for k, v in overrides.items() if v is not None}
     protocol = dataclasses.replace(protocol, **given)
     if args.no_baselines:

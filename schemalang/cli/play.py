@@ -7,6 +7,7 @@ import statistics
 
 from schemalang.cli.common import (
     attribute_names,
+    check_attributes,
     emit_json,
     load_network,
     nonnegative_int,
@@ -101,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"{args.record}: its folder does not exist")
     variant = resolve(args.env)
     network = load_network(args.model, args.env)
+    check_attributes("--vanishing", args.vanishing, network.attributes)
     frames = [] if args.record else None
     episodes = []
     for k in range(args.episodes):

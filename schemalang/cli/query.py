@@ -7,6 +7,7 @@ import sys
 
 from schemalang.cli.common import (
     attribute_names,
+    check_attributes,
     emit_json,
     load_network,
     nonnegative_int,
@@ -129,9 +130,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         env, state = observe_env(args.env, args.seed, args.steps)
     network = load_network(args.model, env.unwrapped.name)
-    unknown = [n for n in args.vanishing if n not in network.attributes]
-    if unknown:
-        raise UsageError(f"--vanishing: the model has no attribute {', '.join(unknown)}")
+    check_attributes("--vanishing", args.vanishing, network.attributes)
     planner = Planner(network, horizon=args.horizon, solver=args.solver, vanishing=args.vanishing)
     with planner.problem(state) as problem:
         if args.dimacs:
