@@ -205,7 +205,7 @@ def test_play_cli_prints_scores_json_and_records_a_gif(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.count("episode ") == 2 and "mean" in out
     assert main([*args, "--vanishing", "ball"]) == 0
-    assert main([*args, "--vanishing", "bal"]) == 2
+    assert main([*args, "--vanishing", "bal"]) == 3
     assert "the model has no attribute bal" in capsys.readouterr().err
 
 

@@ -117,7 +117,7 @@ def test_vanishings_are_reported_when_watched(model, scene, capsys):
         (["--env", "mini", "--solver", "nope"], 2, "unknown solver"),
         (["--env", "mini", "--solver", "ks"], 2, "ignores assumptions"),
         (["--env", "no-such-env"], 2, "unknown"),
-        (["--env", "mini", "--vanishing", "bal"], 2, "the model has no attribute bal"),
+        (["--env", "mini", "--vanishing", "bal"], 3, "the model has no attribute bal"),
     ],
 )
 def test_usage_errors(model, extra, code, message, capsys):

@@ -56,12 +56,13 @@ def attribute_names(text: str) -> tuple[str, ...]:
 
 
 def check_attributes(option: str, names: tuple[str, ...], attributes) -> None:
-    """A usage error naming the ``names`` that are not among ``attributes``."""
-    from schemalang.errors import UsageError
+    """An input error (an unknown attribute, DESIGN §8) naming the ``names`` that are not
+    among ``attributes``."""
+    from schemalang.errors import InputError
 
     unknown = [n for n in names if n not in attributes]
     if unknown:
-        raise UsageError(f"{option}: the model has no attribute {', '.join(unknown)}")
+        raise InputError(f"{option}: the model has no attribute {', '.join(unknown)}")
 
 
 def positive_int(text: str) -> int:
