@@ -208,14 +208,11 @@ class Learner:
     def learn_reward(self, which: str) -> TargetReport:
         ds = self.dataset
         sign = 1 if which == POSITIVE else -1
-        rewarded = np.flatnonzero(ds.step_rewards == sign)
-        others = np.flatnonzero(ds.step_rewards != sign)
-        bags = [ds.bags[i] for i in rewarded]
-        # every row of an unrewarded step, marked a few thousand steps at a time (one
-        # concatenation of all the bags is hundreds of megabytes at 100k frames)
-        negative = np.zeros(ds.n_rows, dtype=bool)
-        for start in range(0, len(others), 4096):
-            negative[np.concatenate([ds.bags[i] for i in others[start : start + 4096]])] = True
+        bags = [ds.bags[i] for i in np.flatnonzero(ds.step_rewards == sign)]
+        # every row of a step without this reward: the unrewarded ones and the other sign's
+        negative = ds.quiet_rows.copy()
+        for i in np.flatnonzero(ds.step_rewards != sign):
+            negative[ds.bags[i]] = True
         negatives = np.flatnonzero(negative)
         report = self._learn(f"reward {which}", None, np.ones(len(bags)), negatives, bags)
         report.schemas = [

@@ -27,9 +27,12 @@ from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 class _DigestIndex:
     """The merged rows' 128-bit digests, sorted, with each one's row id. Kept as two uint64
     columns sorted by (high, low): numpy sorts and searches those natively, where a
-    structured 128-bit dtype took most of a merge (2.4 s of 8.5 for two 12.5k-frame parts)."""
+    structured 128-bit dtype took most of a merge (2.4 s of 8.5 for two 12.5k-frame parts).
+    Rows added are sorted in when the index is next searched: after the last part never, and
+    re-sorting 3M rows was the merge's peak (140 MB above the rest at 100k frames)."""
 
     def __init__(self, digests: np.ndarray, ids: np.ndarray):
+        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
         self._set(digests[:, 0], digests[:, 1], ids)
 
     def _set(self, high: np.ndarray, low: np.ndarray, ids: np.ndarray) -> None:
@@ -38,6 +41,14 @@ class _DigestIndex:
 
     def find(self, digests: np.ndarray) -> np.ndarray:
         """The row id of each digest, -1 where the index has none."""
+        if self._pending:
+            added, ids = (np.concatenate(parts) for parts in zip(*self._pending, strict=True))
+            self._pending = []
+            self._set(
+                np.concatenate([self.high, added[:, 0]]),
+                np.concatenate([self.low, added[:, 1]]),
+                np.concatenate([self.ids, ids]),
+            )
         high, low = digests[:, 0], digests[:, 1]
         start = np.searchsorted(self.high, high, side="left")
         stop = np.searchsorted(self.high, high, side="right")
@@ -55,11 +66,7 @@ class _DigestIndex:
 
     def add(self, digests: np.ndarray, ids: np.ndarray) -> None:
         """Take in new rows (digests not in the index)."""
-        self._set(
-            np.concatenate([self.high, digests[:, 0]]),
-            np.concatenate([self.low, digests[:, 1]]),
-            np.concatenate([self.ids, ids]),
-        )
+        self._pending.append((digests, ids))
 
 
 class _TypeTable:
@@ -111,6 +118,7 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
     wide = RowBuffer(size - first.windows.narrow_size)
     wide_row, actions = RowBuffer(1, np.int64), RowBuffer(1, np.int64)
     bags = list(first.bags)
+    quiet = [np.flatnonzero(first.quiet_rows)]
     index = _DigestIndex(
         row_digests(first.windows, first.actions), np.arange(first.windows.n_rows, dtype=np.int64)
     )
@@ -142,6 +150,7 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         keys.append(ids[part.outcome_row] * TYPE_SPACE + remap[part.outcome_type])
         counts.append(part.outcome_count)
         bags += [np.sort(ids[b]).astype(np.int32) for b in part.bags]
+        quiet.append(ids[part.quiet_rows])
         step_rewards.append(part.step_rewards)
         tallies += [part.transitions, part.occurrences, part.excluded_steps]
         masked += part.masked_cells
@@ -149,6 +158,8 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
     del index
     merged_keys, merged_counts = count_keys(np.concatenate(keys), np.concatenate(counts))
     rows_of, types_of = np.divmod(merged_keys, TYPE_SPACE)
+    quiet_rows = np.zeros(narrow.n, dtype=bool)
+    quiet_rows[np.concatenate(quiet)] = True
     return Dataset(
         windows=WindowMatrix(narrow.array(), wide.array(), wide_row.array()[:, 0], size),
         actions=actions.array()[:, 0],
@@ -159,6 +170,7 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         window=window,
         bags=bags,
         step_rewards=np.concatenate(step_rewards),
+        quiet_rows=quiet_rows,
         transitions=int(tallies[0]),
         occurrences=int(tallies[1]),
         excluded_steps=int(tallies[2]),

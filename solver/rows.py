@@ -12,8 +12,10 @@ cell at time t, plus the action. Rows are stored compactly and deduplicated as t
 - identical rows are merged; for each row we count the cell types that followed it, so a row seen
   with two outcomes (a stochastic engine, an unpredictable event) is resolved per target later.
 
-Rewards are kept per step as bags of rows (multiple-instance learning: a rewarded step is
-explained once any of its rows is).
+Rewards are kept as bags of rows, one per rewarded step (multiple-instance learning: a rewarded
+step is explained once any of its rows is); of the unrewarded steps only which rows they made
+is kept (every such row is a negative for both rewards): a bag per step was 12% of a 100k-frame
+dataset.
 """
 
 from __future__ import annotations
@@ -225,8 +227,9 @@ class RowStore:
         self._recent: list[np.ndarray] = []
         self._keys = np.zeros(0, dtype=np.int64)
         self._counts = np.zeros(0, dtype=np.int64)
-        self.bags: list[np.ndarray] = []  # per step: the rows it made
-        self.step_rewards: list[int] = []
+        self.bags: list[np.ndarray] = []  # per rewarded step: the rows it made ...
+        self.step_rewards: list[int] = []  # ... and its reward's sign
+        self._quiet = np.zeros(1 << 16, dtype=bool)  # per row: made in a step with no reward
         self.transitions = 0
         self.occurrences = 0
         self.excluded_steps = 0
@@ -288,8 +291,15 @@ class RowStore:
         self._recent.append(outcome)
         if len(self._recent) >= MERGE_EVERY:
             self._merge()
-        self.bags.append(unique(row_ids).astype(np.int32))
-        self.step_rewards.append(int(np.sign(reward)))
+        if reward:
+            self.bags.append(unique(row_ids).astype(np.int32))
+            self.step_rewards.append(int(np.sign(reward)))
+        else:
+            if self._n_rows > len(self._quiet):
+                grown = np.zeros(max(2 * len(self._quiet), self._n_rows), dtype=bool)
+                grown[: len(self._quiet)] = self._quiet
+                self._quiet = grown
+            self._quiet[row_ids] = True
         self.transitions += 1
         self.occurrences += len(cells)
         self._changed_before = changed_cells
@@ -405,6 +415,7 @@ class RowStore:
             wide_attributes=self.wide_attributes.copy(),
             bags=self.bags,
             step_rewards=np.array(self.step_rewards, dtype=np.int64),
+            quiet_rows=self._quiet[: self._n_rows].copy(),
             transitions=self.transitions,
             occurrences=self.occurrences,
             excluded_steps=self.excluded_steps,
@@ -423,8 +434,9 @@ class Dataset:
     outcome_count: np.ndarray  # ... and how often
     type_attrs: np.ndarray  # (types, attributes) bool
     window: Window
-    bags: list[np.ndarray]
-    step_rewards: np.ndarray
+    bags: list[np.ndarray]  # per rewarded step: the rows it made ...
+    step_rewards: np.ndarray  # ... and its reward's sign (1 or -1)
+    quiet_rows: np.ndarray  # (rows,) bool: made in some step with no reward
     transitions: int
     occurrences: int
     excluded_steps: int

@@ -133,15 +133,17 @@ def _same_dataset(x, y, same_order: bool = True) -> None:
     if same_order:
         assert keys[0] == keys[1]
     assert sorted(keys[0]) == sorted(keys[1])
-    for name in ("outcome", "bags"):
+    for name in ("outcome", "bags", "quiet"):
         seen = []
         for d, k in zip((x, y), keys, strict=True):
             if name == "outcome":
                 row_keys = [k[r] for r in d.outcome_row.tolist()]
                 outcomes = zip(row_keys, d.outcome_type, d.outcome_count, strict=True)
                 seen.append(sorted(outcomes))
-            else:
+            elif name == "bags":
                 seen.append([sorted(k[r] for r in bag) for bag in d.bags])
+            else:
+                seen.append(sorted(k[r] for r in np.flatnonzero(d.quiet_rows)))
         assert seen[0] == seen[1], name
 
 
@@ -187,3 +189,40 @@ def test_a_row_buffer_pickles_its_rows_only_and_grows_on():
     again = pickle.loads(data)
     again.append(np.ones((2, 3)))
     assert again.array().tolist() == np.arange(12).reshape(4, 3).tolist() + [[1, 1, 1]] * 2
+
+
+def test_rewarded_steps_keep_their_rows_and_unrewarded_ones_only_which_rows():
+    rows = store()
+    for frame, reward in (("b---", 0), ("aaaa", 1), ("bb--", 0)):
+        rows.start_episode(world(*frame))  # every cell makes its row
+        rows.add(0, world(*frame), reward)
+    data = rows.dataset()
+    assert data.step_rewards.tolist() == [1] and len(data.bags) == 1
+    # "aaaa" has three distinct windows; "b---" and "bb--" six (one in common), none of them
+    # the rewarded frame's
+    assert len(data.bags[0]) == 3 and data.quiet_rows.sum() == 6 and data.n_rows == 9
+    assert not data.quiet_rows[data.bags[0]].any()
+
+
+def test_a_dataset_file_round_trips_and_a_file_with_a_bag_per_step_still_loads(tmp_path):
+    from schemalang.agent.dataset_file import load_dataset, save_dataset
+
+    data = collect_rows_of_a_few_frames()
+    assert len(data.bags) > 0 and data.quiet_rows.any()
+    save_dataset(data, tmp_path / "new.npz")
+    _same_dataset(load_dataset(tmp_path / "new.npz"), data)
+    # the older format: a bag for every step, the unrewarded ones included
+    with np.load(tmp_path / "new.npz") as saved:
+        arrays = {k: saved[k] for k in saved.files if k != "quiet_rows"}
+    bags = [*data.bags, np.flatnonzero(data.quiet_rows)]
+    arrays["bag_rows"] = np.concatenate(bags)
+    arrays["bag_lengths"] = np.array([len(b) for b in bags])
+    arrays["step_rewards"] = np.append(data.step_rewards, 0)
+    np.savez(tmp_path / "old.npz", **arrays)
+    _same_dataset(load_dataset(tmp_path / "old.npz"), data)
+
+
+def collect_rows_of_a_few_frames():
+    part = new_row_store(vocabulary_of("mini"))
+    add_transitions(part, transitions("mini", 300, 1, "explore"))
+    return part.dataset()

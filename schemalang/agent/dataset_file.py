@@ -27,6 +27,7 @@ def save_dataset(ds: Dataset, path: Path, compress: bool = True) -> None:
         bag_rows=np.concatenate(ds.bags) if ds.bags else np.zeros(0, np.int64),
         bag_lengths=lengths,
         step_rewards=ds.step_rewards,
+        quiet_rows=ds.quiet_rows,
         counts=np.array([ds.transitions, ds.occurrences, ds.excluded_steps, ds.masked_cells]),
     )
     atomic_write_npz(path, arrays, compress)
@@ -50,6 +51,16 @@ def load_dataset(path: Path) -> Dataset:
                 data["wide_row"],
                 len(window.offsets()[0]),
             )
+        bags = list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else []
+        step_rewards = data["step_rewards"]
+        if "quiet_rows" in data:
+            quiet_rows = data["quiet_rows"]
+        else:  # a checkpoint from before unrewarded steps were kept as one set of rows
+            quiet_rows = np.zeros(windows.n_rows, dtype=bool)
+            for bag, reward in zip(bags, step_rewards, strict=True):
+                quiet_rows[bag] |= reward == 0
+            bags = [b for b, r in zip(bags, step_rewards, strict=True) if r]
+            step_rewards = step_rewards[step_rewards != 0]
         return Dataset(
             windows=windows,
             actions=data["actions"],
@@ -59,8 +70,9 @@ def load_dataset(path: Path) -> Dataset:
             type_attrs=data["type_attrs"],
             window=window,
             wide_attributes=data["wide_attributes"],
-            bags=list(np.split(data["bag_rows"], split)) if len(data["bag_lengths"]) else [],
-            step_rewards=data["step_rewards"],
+            bags=bags,
+            step_rewards=step_rewards,
+            quiet_rows=quiet_rows,
             transitions=counts[0],
             occurrences=counts[1],
             excluded_steps=counts[2],
