@@ -293,3 +293,18 @@ def digest_windows(narrow, wide, wide_row, actions, renumber, unseen, multiplier
         out[i, 0] = high
         out[i, 1] = low
     return out
+
+
+@njit(cache=True, nogil=True)
+def group_rows(column, keep, starts, out):
+    """``rows = np.flatnonzero(keep[column]); out[:] = rows[np.argsort(column[rows],
+    kind="stable")]``: the rows whose type is kept, grouped by type, ascending within a type,
+    in one pass; ``starts`` are where each type's rows begin (the cumulated counts of the kept
+    types), ``out`` is filled and returned."""
+    at = starts[:-1].copy()
+    for i in range(len(column)):
+        t = column[i]
+        if keep[t]:
+            out[at[t]] = i
+            at[t] += 1
+    return out

@@ -7,15 +7,17 @@ values of a few features on a few rows at a time.
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import numpy as np
-from schemalang.solver.windows import WindowMatrix
+from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
+
+from schemalang.kernels import group_rows
 
 VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``values``
 # bytes of per-cell rare-row indexes kept (each learning worker builds its own): at 100k frames
-# the anchors' cells would otherwise take ~600 MB per worker (256 MB: 70 s more rebuilds at 100k)
-RARE_ROWS_BUDGET = 384 << 20
+# the anchors' cells would otherwise take ~600 MB per worker. Six brick and colour targets of
+# the 100k-frame stochastic dataset rebuilt 1014 indexes at 320 MB, 665 at 384, 1380 at 256
+# (about 15 ms each).
+RARE_ROWS_BUDGET = 320 << 20
 
 
 class WindowFeatures:
@@ -40,10 +42,12 @@ class WindowFeatures:
         self.n_cell_features = self.window_size * self.n_attributes
         self.n_features = self.n_cell_features + n_actions
         self._totals: np.ndarray | None = None
-        # per window cell, built on first use; the least recently used go past the budget
-        self._rare: OrderedDict[int, _RareRows] = OrderedDict()
+        # per window cell, built on first use, kept within RARE_ROWS_BUDGET
+        self._rare: dict[int, _RareRows] = {}
         self._rare_bytes = 0
+        self._uses = np.zeros(self.window_size, dtype=np.int64)  # lookups per window cell
         self._types_with = [np.flatnonzero(type_attrs[:, a]) for a in range(self.n_attributes)]
+        self._attrs_by_type = np.ascontiguousarray(type_attrs.T)  # a feature's row per type
 
     def split(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(window cell, attribute) of cell features."""
@@ -65,7 +69,7 @@ class WindowFeatures:
         action = self.is_action(features)
         k, a = self.split(np.where(action, 0, features))
         # one flat lookup in a (feature, type) table: fancy 2-D indexing is several times slower
-        table = np.ascontiguousarray(self.type_attrs[:, a].T).ravel()
+        table = self._attrs_by_type[a].ravel()
         offsets = np.arange(len(features)) * len(self.type_attrs)
         out = np.empty((len(rows), len(features)), dtype=bool)
         # a block of rows at a time: the index arrays are 8 bytes an entry, the answer one
@@ -88,34 +92,60 @@ class WindowFeatures:
             return rows[self.actions[rows] == feature - self.n_cell_features]
         k, a = divmod(int(feature), self.n_attributes)
         found = self._rare_rows(k).rows_of(self._types_with[a])
-        if found is None:  # a common feature: read the cell of every row
-            return rows[self.type_attrs[self.windows.cells(rows, np.array([k]))[:, 0], a]]
+        if found is None:  # a common feature: read the cell of every row, a block at a time
+            has = self.type_attrs[:, a]
+            return np.concatenate(
+                [
+                    block[has.take(self.windows.cells(block, np.array([k]))[:, 0])]
+                    for block in np.split(rows, np.arange(VALUES_BLOCK, len(rows), VALUES_BLOCK))
+                ]
+            )
         if among is None:
             return found
         at = np.minimum(np.searchsorted(rows, found), len(rows) - 1)
         return found[rows[at] == found] if len(rows) else rows
 
     def _rare_rows(self, k: int) -> _RareRows:
+        self._uses[k] += 1
         index = self._rare.get(k)
-        if index is None:
-            index = self._rare[k] = _RareRows(self.windows.column(k), len(self.type_attrs))
-            self._rare_bytes += index.nbytes
-            while self._rare_bytes > RARE_ROWS_BUDGET and len(self._rare) > 1:
-                self._rare_bytes -= self._rare.popitem(last=False)[1].nbytes
-        self._rare.move_to_end(k)
+        if index is not None:
+            return index
+        index = _RareRows(self.windows.column(k), len(self.type_attrs))
+        # past the budget the least used go (ties: the oldest); the new one too if it is the
+        # least used. Each seed's anchor search reads its cells in turn, a cycle that evicting
+        # the least recently used thrashes (the six targets above: 920 rebuilds at 384 MB).
+        self._rare[k] = index
+        self._rare_bytes += index.nbytes
+        while self._rare_bytes > RARE_ROWS_BUDGET and len(self._rare) > 1:
+            drop = min(self._rare, key=self._uses.__getitem__)
+            self._rare_bytes -= self._rare.pop(drop).nbytes
         return index
 
     def totals(self) -> np.ndarray:
         """How many rows have each feature (for choosing rare anchors)."""
         if self._totals is None:
-            n_types = self.type_attrs.shape[0]
-            hist = np.zeros((self.window_size, n_types), dtype=np.int64)
-            for k in range(self.window_size):
-                hist[k] = np.bincount(self.windows.column(k), minlength=n_types)
-            cells = (hist @ self.type_attrs.astype(np.int64)).ravel()
+            cells = (self._type_counts() @ self.type_attrs.astype(np.int64)).ravel()
             acts = np.bincount(self.actions, minlength=self.n_actions)
             self._totals = np.concatenate([cells, acts])
         return self._totals
+
+    def _type_counts(self) -> np.ndarray:
+        """int64 (window cells, types): how many rows have each type at each cell, counted a
+        block of rows at a time (a column read strides across the whole matrix)."""
+        w, n_types = self.windows, len(self.type_attrs)
+        hist = np.zeros(w.size * n_types, dtype=np.int64)
+        seeing = w.wide_row[w.wide_row >= 0]
+        for part, rows, first_cell in ((w.narrow, None, 0), (w.wide, seeing, w.narrow_size)):
+            offsets = (first_cell + np.arange(part.shape[1], dtype=np.int64)) * n_types
+            step = max(1, VALUES_BLOCK // max(part.shape[1], 1))
+            for start in range(0, len(part) if rows is None else len(rows), step):
+                block = slice(start, start + step)
+                keys = (part[block] if rows is None else part[rows[block]]) + offsets
+                hist += np.bincount(keys.ravel(), minlength=len(hist))
+        hist = hist.reshape(w.size, n_types)
+        # the rows that do not see the wide part read UNSEEN_TYPE there
+        hist[w.narrow_size :, UNSEEN_TYPE] += w.n_rows - len(seeing)
+        return hist
 
 
 class _RareRows:
@@ -130,10 +160,9 @@ class _RareRows:
         counts = np.bincount(column, minlength=n_types)
         self.rare = counts <= len(column) // share
         self.counts = np.where(self.rare, counts, 0)
-        rows = np.flatnonzero(self.rare[column])
-        dtype = np.int32 if len(column) < 2**31 else np.int64  # one index per worker: halved
-        self.rows = rows[np.argsort(column[rows], kind="stable")].astype(dtype)
         self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+        dtype = np.int32 if len(column) < 2**31 else np.int64  # one index per worker: halved
+        self.rows = group_rows(column, self.rare, self.starts, np.empty(self.starts[-1], dtype))
         self.nbytes = self.rows.nbytes + self.counts.nbytes + self.starts.nbytes + self.rare.nbytes
 
     def rows_of(self, types: np.ndarray) -> np.ndarray | None:

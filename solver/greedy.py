@@ -110,7 +110,8 @@ def learn_conjunctions(
     stats = GreedyStats()
     negative = np.zeros(features.n_rows, dtype=bool)
     negative[np.asarray(negatives, dtype=np.int64)] = True
-    bags = [np.unique(np.asarray(b, dtype=np.int64)) for b in bags]
+    bags = [np.asarray(b, dtype=np.int64) for b in bags]
+    bags = [b if len(b) < 2 else np.unique(b) for b in bags]  # attribute targets: one row each
     # a row that is also a negative can never be explained by a zero-false-positive schema
     bags = [b[~negative[b]] for b in bags]
     open_bags = [i for i, b in enumerate(bags) if len(b)]
@@ -333,12 +334,22 @@ def _lp(
     while True:
         values = _glop(cost, patterns[active], fixed)
         stats.lp_solves += 1
-        slack = patterns.astype(np.float64) @ values
+        slack = _row_sums(patterns, values)
         violated = np.flatnonzero((slack < 1.0 - EPS) & ~active)
         if len(violated) == 0:
             return values
         worst = violated[np.argsort(slack[violated], kind="stable")]
         active[worst[:ADD_PER_ROUND]] = True
+
+
+def _row_sums(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``matrix.astype(np.float64) @ values`` for a bool matrix, a block of rows at a time:
+    whole, the float copy of a common anchor's negative patterns was 160 MB (45k x 449)."""
+    step = max(1, PATTERN_BLOCK // max(matrix.shape[1], 1))
+    return np.concatenate(
+        [matrix[i : i + step].astype(np.float64) @ values for i in range(0, len(matrix), step)]
+        or [np.zeros(0)]
+    )
 
 
 def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:

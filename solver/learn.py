@@ -95,7 +95,7 @@ class Learner:
         # For rewards, try first the rows whose centre cell changes (events cause rewards), and
         # among those the rows centred on the rarest thing (the ball rather than a brick pixel).
         changed = np.zeros(dataset.n_rows, dtype=bool)
-        centres = dataset.windows.column(dataset.centre)
+        centres = dataset.centre_types
         centre_type = centres[dataset.outcome_row]
         changed[dataset.outcome_row[dataset.outcome_type != centre_type]] = True
         totals = self.features.totals()[: self.features.n_cell_features]
@@ -141,7 +141,7 @@ class Learner:
         wide = attribute_mask(ds.wide_attributes, len(self.vocabulary))
         type_is_wide = (ds.type_attrs & wide).any(axis=1)
         seen = np.zeros(len(ds.type_attrs), dtype=bool)
-        seen[ds.windows.column(ds.centre)] = True
+        seen[ds.centre_types] = True
         # wide attributes, and those no centre outside an object part ever had (green, not red)
         self.only_on_parts = wide | ~ds.type_attrs[seen & ~type_is_wide].any(axis=0)
         self._type_is_wide = type_is_wide

@@ -21,6 +21,7 @@ dataset.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from schemalang.solver.sorted_values import unique
@@ -456,12 +457,34 @@ class Dataset:
     def labels(self, attribute: int) -> tuple[np.ndarray, np.ndarray, int]:
         """Majority label of ``attribute`` at t+1 per row, a mask of rows with a clear label,
         and the number of contradictory rows (both labels seen; ties are dropped)."""
-        on = self.type_attrs[self.outcome_type, attribute]
-        yes = np.bincount(self.outcome_row[on], self.outcome_count[on], minlength=self.n_rows)
-        no = np.bincount(self.outcome_row[~on], self.outcome_count[~on], minlength=self.n_rows)
-        contradictory = int(((yes > 0) & (no > 0)).sum())
-        return yes > no, yes != no, contradictory
+        sole, rows, pairs = self._outcomes
+        # a row followed by one cell type has that type's value, clearly (most rows); a
+        # dummy last type marks the others: no label until their outcomes are counted
+        value = np.append(self.type_attrs[:, attribute], False)
+        label, clear = value.take(sole), sole != len(self.type_attrs)
+        on = value.take(self.outcome_type[pairs])
+        local = np.searchsorted(rows, self.outcome_row[pairs])
+        counts = self.outcome_count[pairs]
+        yes = np.bincount(local[on], counts[on], minlength=len(rows))
+        no = np.bincount(local[~on], counts[~on], minlength=len(rows))
+        label[rows], clear[rows] = yes > no, yes != no
+        return label, clear, int(((yes > 0) & (no > 0)).sum())
+
+    @cached_property
+    def _outcomes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per row the one cell type that followed it (the dummy ``len(type_attrs)`` where
+        several did, or none); the rows several followed, and their outcome pairs."""
+        followers = np.bincount(self.outcome_row, minlength=self.n_rows)
+        one = followers[self.outcome_row] == 1
+        sole = np.full(self.n_rows, len(self.type_attrs), dtype=np.int32)
+        sole[self.outcome_row[one]] = self.outcome_type[one]
+        return sole, np.flatnonzero(followers > 1), np.flatnonzero(~one)
+
+    @cached_property
+    def centre_types(self) -> np.ndarray:
+        """uint16 (rows,): the type of each row's centre cell at t, contiguous."""
+        return np.ascontiguousarray(self.windows.column(self.centre))
 
     def current(self, attribute: int) -> np.ndarray:
         """The attribute's value at the row's centre cell at time t."""
-        return self.type_attrs[self.windows.column(self.centre), attribute]
+        return self.type_attrs[:, attribute].take(self.centre_types)

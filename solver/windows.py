@@ -8,6 +8,8 @@ On Mini about one row in eight sees the wide window, so this holds 57% of a full
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 UNSEEN_TYPE = 1  # no attribute: the wide window's cells, for a target that gets the narrow one
@@ -66,10 +68,17 @@ class WindowMatrix:
         return out
 
     def column(self, cell: int) -> np.ndarray:
-        """uint16 (rows,): the type at one window cell of every row."""
+        """uint16 (rows,): the type at one window cell of every row (contiguous)."""
         if cell < self.narrow_size:
-            return self.narrow[:, cell]
-        return self._far(np.arange(self.n_rows), np.array([cell - self.narrow_size]))[:, 0]
+            return np.ascontiguousarray(self.narrow[:, cell])
+        out = np.full(self.n_rows, UNSEEN_TYPE, dtype=np.uint16)
+        out[self._seeing] = self.wide[self.wide_row[self._seeing], cell - self.narrow_size]
+        return out
+
+    @cached_property
+    def _seeing(self) -> np.ndarray:
+        """The rows that see the wide part."""
+        return np.flatnonzero(self.wide_row >= 0)
 
     def row(self, row: int) -> np.ndarray:
         """uint16 (size,): one row's whole window."""

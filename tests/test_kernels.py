@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 
-from schemalang.kernels import any_member, digest_rows, digest_windows, split_certain
+from schemalang.kernels import any_member, digest_rows, digest_windows, group_rows, split_certain
 
 
 @settings(max_examples=60, deadline=None)
@@ -53,3 +53,17 @@ def test_window_digests_are_the_linear_hashes_of_the_whole_rows(seed, n, n_narro
         windows.narrow, windows.wide, windows.wide_row, actions, renumber, UNSEEN_TYPE, multipliers
     )
     assert np.array_equal(got, expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 200), st.integers(1, 9))
+def test_group_rows_is_the_kept_rows_sorted_stably_by_type(seed, n, n_types):
+    rng = np.random.default_rng(seed)
+    column = rng.integers(0, n_types, n).astype(np.uint16)
+    keep = rng.random(n_types) < 0.6
+    counts = np.where(keep, np.bincount(column, minlength=n_types), 0)
+    starts = np.concatenate([[0], np.cumsum(counts)])
+    rows = np.flatnonzero(keep[column])
+    expected = rows[np.argsort(column[rows], kind="stable")]
+    out = group_rows(column, keep, starts, np.empty(starts[-1], np.int32))
+    assert out.dtype == np.int32 and np.array_equal(out, expected)

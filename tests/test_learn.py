@@ -8,6 +8,7 @@ import time
 import numpy as np
 import pytest
 from schemalang.solver import features as features_module
+from schemalang.solver import greedy
 from schemalang.solver.features import DenseFeatures, WindowFeatures
 from schemalang.solver.greedy import ANCHOR_RARITY, _anchor, _Positives, holds, learn_conjunctions
 from schemalang.solver.learn import Learner
@@ -77,6 +78,15 @@ def test_priced_scenery_gives_way_to_a_local_literal_that_loses_little_coverage(
     # rows it misses get their own schemas (the floor only where nothing else separates)
     assert learned(0.2) == [(0, 1), (0, 2), (0, 3)]
     assert learned(0.05) == [(0, 2)]  # a price below the coverage lost is paid
+
+
+def test_row_sums_taken_in_blocks_equal_the_whole_product(monkeypatch):
+    rng = np.random.default_rng(3)
+    matrix, values = rng.random((1000, 37)) < 0.3, rng.random(37)
+    whole = matrix.astype(np.float64) @ values
+    monkeypatch.setattr(greedy, "PATTERN_BLOCK", 37 * 64)  # 64 rows a block
+    assert np.allclose(greedy._row_sums(matrix, values), whole, rtol=0, atol=1e-12)
+    assert greedy._row_sums(matrix[:0], values).shape == (0,)
 
 
 def test_multiple_instance_bags_are_explained_by_one_row_each():

@@ -226,3 +226,28 @@ def collect_rows_of_a_few_frames():
     part = new_row_store(vocabulary_of("mini"))
     add_transitions(part, transitions("mini", 300, 1, "explore"))
     return part.dataset()
+
+
+def test_columns_labels_and_feature_totals_match_their_definitions():
+    from schemalang.solver.features import WindowFeatures
+
+    data = collect_rows_of_a_few_frames()
+    full = data.windows.full()
+    assert data.windows.wide_row.min() < 0 <= data.windows.wide_row.max()  # both kinds of row
+    for k in range(data.windows.size):
+        assert np.array_equal(data.windows.column(k), full[:, k]), k
+    attrs = data.type_attrs
+    # the engine is stochastic: some rows were followed by both values (the counted path)
+    assert any(data.labels(a)[2] > 0 for a in range(attrs.shape[1]))
+    for a in range(attrs.shape[1]):
+        on = attrs[data.outcome_type, a]
+        yes = np.bincount(data.outcome_row[on], data.outcome_count[on], minlength=data.n_rows)
+        no = np.bincount(data.outcome_row[~on], data.outcome_count[~on], minlength=data.n_rows)
+        label, clear, contradictory = data.labels(a)
+        assert np.array_equal(label, yes > no) and np.array_equal(clear, yes != no), a
+        assert contradictory == ((yes > 0) & (no > 0)).sum(), a
+        assert np.array_equal(data.current(a), attrs[full[:, data.centre], a]), a
+    features = WindowFeatures(data.windows, data.actions, attrs, 3)
+    per_cell = np.stack([attrs[full[:, k]].sum(axis=0) for k in range(data.windows.size)])
+    expected = np.concatenate([per_cell.ravel(), np.bincount(data.actions, minlength=3)])
+    assert np.array_equal(features.totals(), expected)

@@ -17,6 +17,7 @@ from schemalang.agent.dataset_file import load_dataset, save_dataset
 from schemalang.envs import constants as C
 from schemalang.envs import make, resolve
 from schemalang.envs.policies import get_policy
+from schemalang.memory import release_freed_memory
 from schemalang.solver.merge import merge_datasets
 from schemalang.solver.rows import Dataset, RowStore, Window
 
@@ -194,7 +195,9 @@ def collect_rows(
                     f.result()  # raises what a worker raised
         finally:
             _PROGRESS = None
-        return merge_datasets(load_dataset(path) for path in paths)
+        merged = merge_datasets(load_dataset(path) for path in paths)
+    release_freed_memory()
+    return merged
 
 
 def _collect_to_file(job: tuple, path: Path) -> None:

@@ -29,6 +29,7 @@ from schemalang.agent.collect import (
 from schemalang.agent.dataset_file import load_dataset, save_dataset
 from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_text
+from schemalang.memory import release_freed_memory
 from schemalang.parser import parse
 from schemalang.printer import dumps, schema_lines
 from schemalang.solver.learn import LearnConfig, Learner, program_header
@@ -89,6 +90,7 @@ def _learn_unit(unit: tuple[str, object]) -> tuple[list[str], list[dict]]:
         _LEARNER.learn_attribute(what) if kind == "attribute" else [_LEARNER.learn_reward(what)]
     )
     texts = ["\n".join(schema_lines(s)) for r in results for s in r.schemas]
+    release_freed_memory()  # a worker's peak is its index plus one target's leftovers
     return texts, [r.summary() for r in results]
 
 
@@ -130,6 +132,7 @@ def run_learn(
     names = [vocabulary[w] if k == "attribute" else f"reward {w}" for k, w in units]
     todo = [u for u, n in zip(units, names, strict=True) if n not in finished]
     _LEARNER = learner
+    release_freed_memory()  # before the workers fork: each would count what the heap holds
     workers = workers or os.cpu_count() or 1
     done_count = len(units) - len(todo)
     if log:
