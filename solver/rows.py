@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from itertools import repeat
 
 import numpy as np
 from schemalang.solver.sorted_values import unique
@@ -349,10 +350,8 @@ class RowStore:
         _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
         # a 128-bit digest stands for the row (see _digests): it keeps the index at a fraction
         # of the rows' size
-        raw = _digests(keys[first]).tobytes()
-        digests = [raw[i : i + 16] for i in range(0, len(raw), 16)]
-        known = self._row_ids.get
-        ids = np.array([known(d, -1) for d in digests], dtype=np.int64)
+        digests = _digests(keys[first]).view(np.dtype((np.void, 16))).ravel().tolist()  # bytes
+        ids = np.fromiter(map(self._row_ids.get, digests, repeat(-1)), np.int64, len(digests))
         new = np.flatnonzero(ids < 0)
         if len(new):
             ids[new] = np.arange(self._n_rows, self._n_rows + len(new))

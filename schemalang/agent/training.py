@@ -84,14 +84,13 @@ def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> D
 _LEARNER: Learner | None = None  # inherited by forked workers
 
 
-def _learn_unit(unit: tuple[str, object]) -> tuple[list[str], list[dict]]:
+def _learn_unit(unit: tuple[str, object]) -> tuple[list[N.Schema], list[dict]]:
     kind, what = unit
     results = (
         _LEARNER.learn_attribute(what) if kind == "attribute" else [_LEARNER.learn_reward(what)]
     )
-    texts = ["\n".join(schema_lines(s)) for r in results for s in r.schemas]
     release_freed_memory()  # a worker's peak is its index plus one target's leftovers
-    return texts, [r.summary() for r in results]
+    return [s for r in results for s in r.schemas], [r.summary() for r in results]
 
 
 def run_learn(
@@ -138,8 +137,12 @@ def run_learn(
     if log:
         log("learn", done_count, len(units))
 
-    def record(name: str, texts: list[str], summaries: list[dict]) -> None:
+    learned: dict[str, list[N.Schema]] = {}  # this run's targets (the checkpoint has text)
+
+    def record(name: str, schemas: list[N.Schema], summaries: list[dict]) -> None:
         nonlocal done_count
+        learned[name] = schemas
+        texts = ["\n".join(schema_lines(s)) for s in schemas]
         finished[name] = {"schemas": texts, "reports": summaries}
         atomic_write_text(done_path, json.dumps(finished))
         done_count += 1
@@ -150,18 +153,21 @@ def run_learn(
     if workers > 1 and len(todo) > 1:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
-            for name, (texts, summaries) in zip(
+            for name, (learned_schemas, summaries) in zip(
                 todo_names, pool.map(_learn_unit, todo), strict=True
             ):
-                record(name, texts, summaries)
+                record(name, learned_schemas, summaries)
     else:
         for name, unit in zip(todo_names, todo, strict=True):
             record(name, *_learn_unit(unit))
     _LEARNER = None
     schemas: list[N.Schema] = []
     for name in names:
-        text = "\n".join(finished[name]["schemas"])
-        schemas += parse(text, check=False).schemas if text else []
+        if name in learned:
+            schemas += learned[name]
+        else:  # finished by the run a resume continues: parsing 17k schemas takes 3 s
+            text = "\n".join(finished[name]["schemas"])
+            schemas += parse(text, check=False).schemas if text else []
     header = program_header(vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach, DERIVED)
     mode = "deterministic" if job.deterministic else "stochastic"
     default_comment = (
