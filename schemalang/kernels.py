@@ -295,16 +295,154 @@ def digest_windows(narrow, wide, wide_row, actions, renumber, unseen, multiplier
     return out
 
 
+BLOCK_BITS = 16  # rows of one block share all but their low 16 bits
+
+
 @njit(cache=True, nogil=True)
-def group_rows(column, keep, starts, out):
-    """``rows = np.flatnonzero(keep[column]); out[:] = rows[np.argsort(column[rows],
-    kind="stable")]``: the rows whose type is kept, grouped by type, ascending within a type,
-    in one pass; ``starts`` are where each type's rows begin (the cumulated counts of the kept
-    types), ``out`` is filled and returned."""
+def group_rows(column, keep, starts, low, block_counts):
+    """The rows whose type is kept, grouped by type, ascending within a type (``rows =
+    np.flatnonzero(keep[column]); rows[np.argsort(column[rows], kind="stable")]``), in one
+    pass, stored in halves: ``low`` gets each row's low 16 bits, ``block_counts[t, b]`` counts
+    the rows of type t in block b (rows ``b << 16`` up). ``starts`` are where each type's rows
+    begin (the cumulated counts of the kept types)."""
     at = starts[:-1].copy()
     for i in range(len(column)):
         t = column[i]
         if keep[t]:
-            out[at[t]] = i
+            low[at[t]] = i & 0xFFFF
             at[t] += 1
+            block_counts[t, i >> BLOCK_BITS] += 1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _first_slot(high, capacity):
+    """Where a digest's probe starts: its top 32 bits scaled to the capacity. Top bits, since
+    those of a linear hash mod 2**64 depend on every entry (its low bits only on the entries'
+    low bits); scaled rather than masked, so a capacity need not be a power of two."""
+    return np.int64(((high >> np.uint64(32)) * np.uint64(capacity)) >> np.uint64(32))
+
+
+@njit(cache=True, nogil=True)
+def table_find(high, low, ids, digests):
+    """The id stored for each 128-bit digest (rows of ``digests``) in an open-addressing table
+    with linear probing (``ids`` -1 where a slot is empty), -1 where it has none."""
+    capacity = len(ids)
+    out = np.empty(len(digests), dtype=np.int64)
+    for i in range(len(digests)):
+        h, lo = digests[i, 0], digests[i, 1]
+        slot = _first_slot(h, capacity)
+        while True:
+            found = ids[slot]
+            if found < 0 or (high[slot] == h and low[slot] == lo):
+                out[i] = found
+                break
+            slot += 1
+            if slot == capacity:
+                slot = 0
     return out
+
+
+@njit(cache=True, nogil=True)
+def table_insert(high, low, ids, digests, values):
+    """Store ``values`` for ``digests`` (none of them in the table yet) in the table of
+    :func:`table_find`, which must have room: each in the first empty slot of its probe."""
+    capacity = len(ids)
+    for i in range(len(digests)):
+        h = digests[i, 0]
+        slot = _first_slot(h, capacity)
+        while ids[slot] >= 0:
+            slot += 1
+            if slot == capacity:
+                slot = 0
+        high[slot], low[slot], ids[slot] = h, digests[i, 1], values[i]
+
+
+@njit(cache=True, nogil=True)
+def grid_digests(padded, base, offsets, n_narrow, wide, unseen, action, multipliers):
+    """``digest_rows`` of the rows a store makes around cells of a padded type grid, read in
+    place: row i is ``padded[base[i] + offsets]`` (past ``n_narrow`` entries ``unseen``
+    unless ``wide[i]``), then ``action``."""
+    n, size = len(base), len(offsets)
+    # the unseen cells' share of a narrow row's digest is the same for every row
+    rest_high = np.uint64(action) * multipliers[size, 0]
+    rest_low = np.uint64(action) * multipliers[size, 1]
+    for j in range(n_narrow, size):
+        rest_high += np.uint64(unseen) * multipliers[j, 0]
+        rest_low += np.uint64(unseen) * multipliers[j, 1]
+    out = np.zeros((n, 2), dtype=np.uint64)
+    for i in range(n):
+        high = np.uint64(0)
+        low = np.uint64(0)
+        at = base[i]
+        stop = size if wide[i] else n_narrow
+        for j in range(stop):
+            v = np.uint64(padded[at + offsets[j]])
+            high += v * multipliers[j, 0]
+            low += v * multipliers[j, 1]
+        if wide[i]:
+            high += np.uint64(action) * multipliers[size, 0]
+            low += np.uint64(action) * multipliers[size, 1]
+        else:
+            high += rest_high
+            low += rest_low
+        out[i, 0] = high
+        out[i, 1] = low
+    return out
+
+
+@njit(cache=True, nogil=True)
+def cells_near(changed, extra, grid, width, drow, dcol, n_narrow, wide_types):
+    """Sorted, once each: the cells of a flat type ``grid`` whose window holds a cell of
+    ``changed`` (offsets past ``n_narrow`` count only for cells of ``wide_types``), and the
+    cells of ``extra``."""
+    height = len(grid) // width
+    mark = np.zeros(len(grid), dtype=np.bool_)
+    for e in extra:
+        mark[e] = True
+    for cell in changed:
+        row0, col0 = cell // width, cell % width
+        for j in range(len(drow)):
+            row, col = row0 - drow[j], col0 - dcol[j]
+            if 0 <= row < height and 0 <= col < width:
+                near = row * width + col
+                if j < n_narrow or wide_types[grid[near]]:
+                    mark[near] = True
+    return np.flatnonzero(mark)
+
+
+@njit(cache=True, nogil=True)
+def window_values(narrow, wide, wide_row, unseen, rows, cells, attrs, attrs_by_type):
+    """``attrs_by_type[attrs[j], t]`` with ``t`` the type at window cell ``cells[j]`` of row
+    ``rows[i]`` (``WindowMatrix.cells``: the narrow part, the row's wide part, or ``unseen``
+    where it has none): bool (len(rows), len(cells)), read in place."""
+    n_narrow = narrow.shape[1]
+    out = np.empty((len(rows), len(cells)), dtype=np.bool_)
+    for i in range(len(rows)):
+        r = rows[i]
+        w = wide_row[r]
+        for j in range(len(cells)):
+            k = cells[j]
+            if k < n_narrow:
+                t = narrow[r, k]
+            elif w >= 0:
+                t = wide[w, k - n_narrow]
+            else:
+                t = unseen
+            out[i, j] = attrs_by_type[attrs[j], t]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def varints(values):
+    """The protobuf base-128 varint encoding of each (non-negative) value, concatenated."""
+    out = np.empty(10 * len(values), dtype=np.uint8)
+    n = 0
+    for v in values:
+        x = np.uint64(v)
+        while x >= np.uint64(0x80):
+            out[n] = np.uint8((x & np.uint64(0x7F)) | np.uint64(0x80))
+            n += 1
+            x >>= np.uint64(7)
+        out[n] = np.uint8(x)
+        n += 1
+    return out[:n]

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
+from schemalang.solver.digest_table import GROWTH, MAX_LOAD, DigestTable
 from schemalang.solver.rows import (
     OUTSIDE_TYPE,
     TYPE_SPACE,
@@ -22,51 +23,6 @@ from schemalang.solver.rows import (
     row_digests,
 )
 from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
-
-
-class _DigestIndex:
-    """The merged rows' 128-bit digests, sorted, with each one's row id. Kept as two uint64
-    columns sorted by (high, low): numpy sorts and searches those natively, where a
-    structured 128-bit dtype took most of a merge (2.4 s of 8.5 for two 12.5k-frame parts).
-    Rows added are sorted in when the index is next searched: after the last part never, and
-    re-sorting 3M rows was the merge's peak (140 MB above the rest at 100k frames)."""
-
-    def __init__(self, digests: np.ndarray, ids: np.ndarray):
-        self._pending: list[tuple[np.ndarray, np.ndarray]] = []
-        self._set(digests[:, 0], digests[:, 1], ids)
-
-    def _set(self, high: np.ndarray, low: np.ndarray, ids: np.ndarray) -> None:
-        order = np.lexsort((low, high))
-        self.high, self.low, self.ids = high[order], low[order], ids[order]
-
-    def find(self, digests: np.ndarray) -> np.ndarray:
-        """The row id of each digest, -1 where the index has none."""
-        if self._pending:
-            added, ids = (np.concatenate(parts) for parts in zip(*self._pending, strict=True))
-            self._pending = []
-            self._set(
-                np.concatenate([self.high, added[:, 0]]),
-                np.concatenate([self.low, added[:, 1]]),
-                np.concatenate([self.ids, ids]),
-            )
-        high, low = digests[:, 0], digests[:, 1]
-        start = np.searchsorted(self.high, high, side="left")
-        stop = np.searchsorted(self.high, high, side="right")
-        out = np.full(len(digests), -1, dtype=np.int64)
-        one = np.flatnonzero(stop - start == 1)
-        hit = one[self.low[start[one]] == low[one]]
-        out[hit] = self.ids[start[hit]]
-        # the same high half twice: about one in 2**40 pairs of rows at 3M rows
-        for q in np.flatnonzero(stop - start > 1):
-            lows = self.low[start[q] : stop[q]]
-            at = int(np.searchsorted(lows, low[q]))
-            if at < len(lows) and lows[at] == low[q]:
-                out[q] = self.ids[start[q] + at]
-        return out
-
-    def add(self, digests: np.ndarray, ids: np.ndarray) -> None:
-        """Take in new rows (digests not in the index)."""
-        self._pending.append((digests, ids))
 
 
 class _TypeTable:
@@ -106,10 +62,12 @@ def _append_rows(buffer: RowBuffer, source: np.ndarray, rows: np.ndarray, remap:
         buffer.append(remap[source[rows[start : start + BLOCK_ROWS]]])
 
 
-def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
+def merge_datasets(parts: Iterable[Dataset], rows: int | None = None) -> Dataset:
     """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
     read one at a time, and their windows copied into chunked buffers as they come: at the peak
-    the merged rows and one part are in memory, not every part and a copy of them."""
+    the merged rows and one part are in memory, not every part and a copy of them. ``rows``,
+    the parts' rows in all if known, sizes the digest index once (growing, it briefly holds
+    two copies)."""
     parts = iter(parts)
     first = next(parts)
     size, window, wide_attributes = first.windows.size, first.window, first.wide_attributes
@@ -119,9 +77,10 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
     wide_row, actions = RowBuffer(1, np.int64), RowBuffer(1, np.int64)
     bags = list(first.bags)
     quiet = [np.flatnonzero(first.quiet_rows)]
-    index = _DigestIndex(
-        row_digests(first.windows, first.actions), np.arange(first.windows.n_rows, dtype=np.int64)
-    )
+    # the merged rows' digests: a part's rows are looked up in one compiled pass (sorted
+    # digests, re-sorted as each part added rows, took 7 of a 100k-frame merge's 12 s)
+    index = DigestTable((rows or first.windows.n_rows * GROWTH) / MAX_LOAD)
+    index.add(row_digests(first.windows, first.actions), np.arange(first.windows.n_rows))
     narrow.append(first.windows.narrow)
     wide.append(first.windows.wide)
     wide_row.append(first.windows.wide_row)
@@ -139,6 +98,8 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         ids = index.find(part_digests)
         new = np.flatnonzero(ids < 0)
         ids[new] = np.arange(narrow.n, narrow.n + len(new))
+        # before the part's rows are appended: a growing table briefly holds two copies
+        index.add(part_digests[new], ids[new])
         sees = local.wide_row[new] >= 0
         new_wide_row = np.full(len(new), -1, dtype=np.int64)
         new_wide_row[sees] = np.arange(wide.n, wide.n + int(sees.sum()))
@@ -146,7 +107,6 @@ def merge_datasets(parts: Iterable[Dataset]) -> Dataset:
         _append_rows(wide, local.wide, local.wide_row[new][sees], remap)
         wide_row.append(new_wide_row)
         actions.append(part.actions[new])
-        index.add(part_digests[new], ids[new])
         keys.append(ids[part.outcome_row] * TYPE_SPACE + remap[part.outcome_type])
         counts.append(part.outcome_count)
         bags += [np.sort(ids[b]).astype(np.int32) for b in part.bags]

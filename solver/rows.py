@@ -22,13 +22,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from itertools import repeat
 
 import numpy as np
+from schemalang.solver.digest_table import DigestTable
 from schemalang.solver.sorted_values import unique
 from schemalang.solver.windows import UNSEEN_TYPE, RowBuffer, WindowMatrix
 
-from schemalang.kernels import digest_rows, digest_windows
+from schemalang.kernels import cells_near, digest_rows, digest_windows, grid_digests
 
 OUTSIDE_TYPE = 0  # type id of cells beyond the screen edge
 TYPE_SPACE = 1 << 16  # cell types are uint16
@@ -42,34 +42,42 @@ class CellTypes:
 
     n_attributes: int
     outside: np.ndarray  # attributes true beyond the screen
-    keys: dict[bytes, int] = field(default_factory=dict)
     table: list[np.ndarray] = field(default_factory=list)
+    # type id by the digest of its attributes (see _digests): a frame's changed cells are
+    # looked up in one compiled pass
+    _index: DigestTable = field(default_factory=DigestTable, repr=False)
 
     def __post_init__(self) -> None:
         if not self.table:
             self.table.append(np.asarray(self.outside, dtype=bool).copy())
             self.table.append(np.zeros(self.n_attributes, dtype=bool))
-            self.keys[np.packbits(self.table[UNSEEN_TYPE]).tobytes()] = UNSEEN_TYPE
+            # type 0 (beyond the screen) can share its attributes with a real type: not indexed
+            self._index.add(_digests(self.table[UNSEEN_TYPE][None]), [UNSEEN_TYPE])
 
     def ids(self, cells: np.ndarray) -> np.ndarray:
         """Type ids of cells given as a bool array (n_cells, n_attributes)."""
         if len(cells) == 0:
             return np.zeros(0, dtype=np.uint16)
-        packed = np.packbits(cells, axis=1)
-        keys = np.ascontiguousarray(packed).view(np.dtype((np.void, packed.shape[1]))).ravel()
-        distinct, inverse = np.unique(keys, return_inverse=True)
-        mapped = np.empty(len(distinct), dtype=np.uint16)
-        for i, key in enumerate(distinct):
-            raw = key.tobytes()
-            type_id = self.keys.get(raw)
-            if type_id is None:
-                type_id = len(self.table)
-                if type_id >= np.iinfo(np.uint16).max:
-                    raise ValueError("more than 65534 distinct cell types")
-                self.keys[raw] = type_id
-                self.table.append(cells[np.flatnonzero(keys == key)[0]].copy())
-            mapped[i] = type_id
-        return mapped[inverse.ravel()]
+        digests = _digests(cells)
+        ids = self._index.find(digests)
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            ids[missing] = self._add(cells[missing], digests[missing])
+        return ids.astype(np.uint16)
+
+    def _add(self, cells: np.ndarray, digests: np.ndarray) -> np.ndarray:
+        """New types for cells of unseen attribute combinations, numbered in the byte order
+        of their packed attributes; each cell's id."""
+        packed = np.ascontiguousarray(np.packbits(cells, axis=1))
+        keys = packed.view(np.dtype((np.void, packed.shape[1]))).ravel()
+        _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+        start = len(self.table)
+        if start + len(first) > np.iinfo(np.uint16).max:
+            raise ValueError("more than 65534 distinct cell types")
+        self.table.extend(cells[i].copy() for i in first)
+        ids = np.arange(start, start + len(first))
+        self._index.add(digests[first], ids)
+        return ids[inverse.ravel()]
 
     def matrix(self) -> np.ndarray:
         """bool (n_types, n_attributes): which attributes each type has."""
@@ -213,10 +221,12 @@ class RowStore:
         self.types = CellTypes(n_attributes, np.asarray(outside, dtype=bool))
         self.drow, self.dcol = window.offsets()
         self.window_size = len(self.drow)
+        if self.window_size + 1 > _DIGEST_WIDTH:
+            raise ValueError(f"windows of more than {_DIGEST_WIDTH - 1} cells")
         self.narrow_size = window.narrow_size
         self.wide_attributes = attribute_mask(wide_attributes, n_attributes)
         self._wide_types = np.zeros(0, dtype=bool)  # per cell type, grown with the table
-        self._row_ids: dict[bytes, int] = {}
+        self._row_ids = DigestTable()
         self._n_rows = 0
         # the rows' windows as a WindowMatrix holds them: narrow part, wide part, which rows
         self._narrow = RowBuffer(self.narrow_size)
@@ -282,9 +292,7 @@ class RowStore:
         else:
             self._frames_since_full += 1
             # windows that changed since the previous frame, and cells whose own value changes
-            cells = self._near(self._changed_before, grid)
-            if changed_cells.size:
-                cells = unique(np.concatenate((cells, changed_cells)))
+            cells = self._near(self._changed_before, grid, changed_cells)
         row_ids = self._rows(grid, cells, action)
         outcome = row_ids * TYPE_SPACE + next_grid.ravel()[cells].astype(np.int64)
         if masked is not None and masked.size:
@@ -316,49 +324,60 @@ class RowStore:
         self._recent = []
         self._keys, self._counts = count_keys(keys, counts)
 
-    def _near(self, flat_cells: np.ndarray, grid: np.ndarray) -> np.ndarray:
-        """The cells whose window (narrow, or wide for object parts) holds one of ``flat_cells``."""
-        if flat_cells.size == 0:
-            return flat_cells
-        h, w = grid.shape
-        rows, cols = np.divmod(flat_cells, w)
-        r = (rows[:, None] - self.drow[None]).ravel()
-        c = (cols[:, None] - self.dcol[None]).ravel()
-        keep = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        narrow = np.zeros((len(flat_cells), self.window_size), dtype=bool)
-        narrow[:, : self.narrow_size] = True
-        near = r[keep] * w + c[keep]
-        seen = narrow.ravel()[keep] | self._is_wide(grid.ravel()[near])
-        return unique(near[seen])
+    def _near(self, flat_cells: np.ndarray, grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
+        """The cells whose window (narrow, or wide for object parts) holds one of
+        ``flat_cells``, and the cells of ``extra``: sorted, once each."""
+        return cells_near(
+            flat_cells,
+            extra,
+            grid.ravel(),
+            grid.shape[1],
+            self.drow,
+            self.dcol,
+            self.narrow_size,
+            self._wide_table(),
+        )
 
-    def _is_wide(self, types: np.ndarray) -> np.ndarray:
-        """Whether cells of these types see the wide window."""
+    def _wide_table(self) -> np.ndarray:
+        """bool per cell type: whether its cells see the wide window."""
         table = self.types.table
         if len(self._wide_types) < len(table):
             self._wide_types = (np.stack(table) & self.wide_attributes).any(axis=1)
-        return self._wide_types[types]
+        return self._wide_types
 
     def _type_grid(self, state: np.ndarray) -> np.ndarray:
         n, h, w = state.shape
         return self.types.ids(state.reshape(n, -1).T).reshape(h, w)
 
     def _rows(self, grid: np.ndarray, cells: np.ndarray, action: int) -> np.ndarray:
-        """Row ids of the windows around ``cells`` under ``action``; new rows are stored."""
-        windows, wide = self._windows_at(grid, cells)
-        keys = np.concatenate([windows, np.full((len(cells), 1), action, np.uint16)], axis=1)
-        view = keys.view(np.dtype((np.void, keys.shape[1] * keys.itemsize))).ravel()
-        _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
+        """Row ids of the windows around ``cells`` under ``action``; new rows are stored,
+        numbered in the byte order of their windows (a frame's new rows in a fixed order)."""
+        padded, base = self._padded_grid(grid), self._bases(grid, cells)
+        wide = self._wide_table()[grid.ravel()[cells]]
         # a 128-bit digest stands for the row (see _digests): it keeps the index at a fraction
         # of the rows' size
-        digests = _digests(keys[first]).view(np.dtype((np.void, 16))).ravel().tolist()  # bytes
-        ids = np.fromiter(map(self._row_ids.get, digests, repeat(-1)), np.int64, len(digests))
-        new = np.flatnonzero(ids < 0)
-        if len(new):
-            ids[new] = np.arange(self._n_rows, self._n_rows + len(new))
-            self._n_rows += len(new)
-            self._row_ids.update(zip([digests[i] for i in new], ids[new].tolist(), strict=True))
-            self._store(windows[first[new]], wide[first[new]], action)
-        return ids[inverse.ravel()]
+        digests = grid_digests(
+            padded,
+            base,
+            self._flat_offsets,
+            self.narrow_size,
+            wide,
+            UNSEEN_TYPE,
+            action,
+            _MULTIPLIERS,
+        )
+        ids = self._row_ids.find(digests)
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            windows = self._windows_at(padded, base[missing], wide[missing])
+            view = windows.view(np.dtype((np.void, windows.shape[1] * windows.itemsize))).ravel()
+            _, first, inverse = np.unique(view, return_index=True, return_inverse=True)
+            fresh = np.arange(self._n_rows, self._n_rows + len(first))
+            ids[missing] = fresh[inverse.ravel()]
+            self._n_rows += len(first)
+            self._row_ids.add(digests[missing[first]], fresh)
+            self._store(windows[first], wide[missing[first]], action)
+        return ids
 
     def _store(self, windows: np.ndarray, wide: np.ndarray, action: int) -> None:
         n = self.narrow_size
@@ -370,26 +389,30 @@ class RowStore:
         self._wide_row.append(wide_row)
         self._actions.append(np.full(len(windows), action, dtype=np.int64))
 
-    def _windows_at(self, grid: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """uint16 (len(cells), window size): the cell types around each cell (narrow targets
-        read UNSEEN_TYPE beyond their narrow window), and which cells see the wide window."""
+    def _padded_grid(self, grid: np.ndarray) -> np.ndarray:
+        """The type grid inside a border of OUTSIDE_TYPE as wide as the window's reach, flat."""
         h, w = grid.shape
         r0 = self.window.reach
         if self._padded is None or self._padded.shape != (h + 2 * r0, w + 2 * r0):
             self._padded = np.full((h + 2 * r0, w + 2 * r0), OUTSIDE_TYPE, dtype=grid.dtype)
             self._flat_offsets = self.drow * (w + 2 * r0) + self.dcol
         self._padded[r0 : r0 + h, r0 : r0 + w] = grid
-        padded, offsets = self._padded.ravel(), self._flat_offsets
+        return self._padded.ravel()
+
+    def _bases(self, grid: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """Where ``cells`` lie in the flat padded grid."""
+        w, r0 = grid.shape[1], self.window.reach
         rows, cols = np.divmod(cells, w)
-        base = (rows + r0) * (w + 2 * r0) + cols + r0
-        n = self.narrow_size
-        if n == self.window_size:
-            return padded.take(base[:, None] + offsets), np.zeros(len(cells), dtype=bool)
-        windows = np.full((len(cells), self.window_size), UNSEEN_TYPE, dtype=np.uint16)
+        return (rows + r0) * (w + 2 * r0) + cols + r0
+
+    def _windows_at(self, padded: np.ndarray, base: np.ndarray, wide: np.ndarray) -> np.ndarray:
+        """uint16 (len(base), window size): the cell types around each padded position; those
+        not ``wide`` read UNSEEN_TYPE beyond their narrow window."""
+        offsets, n = self._flat_offsets, self.narrow_size
+        windows = np.full((len(base), self.window_size), UNSEEN_TYPE, dtype=np.uint16)
         windows[:, :n] = padded.take(base[:, None] + offsets[:n])
-        wide = self._is_wide(grid.ravel()[cells])
         windows[wide, n:] = padded.take(base[wide, None] + offsets[n:])
-        return windows, wide
+        return windows
 
     # ------------------------------------------------------------------ results
     def _window_matrix(self) -> WindowMatrix:
@@ -447,7 +470,7 @@ class Dataset:
     def n_rows(self) -> int:
         return self.windows.n_rows
 
-    @property
+    @cached_property
     def centre(self) -> int:
         """Index of the target cell itself in a window."""
         drow, dcol = self.window.offsets()

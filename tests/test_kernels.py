@@ -3,9 +3,19 @@
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from schemalang.solver.digest_table import DigestTable
 from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 
-from schemalang.kernels import any_member, digest_rows, digest_windows, group_rows, split_certain
+from schemalang.kernels import (
+    BLOCK_BITS,
+    any_member,
+    cells_near,
+    digest_rows,
+    digest_windows,
+    grid_digests,
+    group_rows,
+    split_certain,
+)
 
 
 @settings(max_examples=60, deadline=None)
@@ -56,8 +66,8 @@ def test_window_digests_are_the_linear_hashes_of_the_whole_rows(seed, n, n_narro
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.integers(0, 200), st.integers(1, 9))
-def test_group_rows_is_the_kept_rows_sorted_stably_by_type(seed, n, n_types):
+@given(st.integers(0, 2**32 - 1), st.integers(0, 300_000), st.integers(1, 9))
+def test_group_rows_is_the_kept_rows_sorted_stably_by_type_in_halves(seed, n, n_types):
     rng = np.random.default_rng(seed)
     column = rng.integers(0, n_types, n).astype(np.uint16)
     keep = rng.random(n_types) < 0.6
@@ -65,5 +75,77 @@ def test_group_rows_is_the_kept_rows_sorted_stably_by_type(seed, n, n_types):
     starts = np.concatenate([[0], np.cumsum(counts)])
     rows = np.flatnonzero(keep[column])
     expected = rows[np.argsort(column[rows], kind="stable")]
-    out = group_rows(column, keep, starts, np.empty(starts[-1], np.int32))
-    assert out.dtype == np.int32 and np.array_equal(out, expected)
+    low = np.empty(starts[-1], np.uint16)
+    block_counts = np.zeros((n_types, (n >> BLOCK_BITS) + 1), np.int32)
+    group_rows(column, keep, starts, low, block_counts)
+    assert np.array_equal(low, expected & 0xFFFF)
+    for t in range(n_types):
+        of_type = expected[starts[t] : starts[t + 1]]
+        assert np.array_equal(
+            block_counts[t], np.bincount(of_type >> BLOCK_BITS, minlength=len(block_counts[t]))
+        )
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 30), st.integers(1, 9), st.integers(0, 6))
+def test_grid_digests_are_the_linear_hashes_of_the_windows_read_off_the_grid(
+    seed, n, n_narrow, n_wide
+):
+    rng = np.random.default_rng(seed)
+    padded = rng.integers(0, 50, 400).astype(np.uint16)
+    offsets = rng.integers(-20, 21, n_narrow + n_wide)
+    base = rng.integers(20, 380, n)
+    wide = rng.random(n) < 0.5
+    action = int(rng.integers(0, 3))
+    keys = np.full((n, n_narrow + n_wide + 1), UNSEEN_TYPE, dtype=np.uint16)
+    keys[:, :n_narrow] = padded[base[:, None] + offsets[:n_narrow]]
+    keys[wide, n_narrow:-1] = padded[base[wide, None] + offsets[n_narrow:]]
+    keys[:, -1] = action
+    multipliers = rng.integers(0, 2**64 - 1, (keys.shape[1], 2), dtype=np.uint64, endpoint=True)
+    got = grid_digests(padded, base, offsets, n_narrow, wide, UNSEEN_TYPE, action, multipliers)
+    assert np.array_equal(got, digest_rows(keys, multipliers))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 12), st.integers(0, 12), st.integers(1, 8))
+def test_cells_near_are_the_cells_whose_window_holds_a_changed_cell(seed, n, n_extra, n_narrow):
+    rng = np.random.default_rng(seed)
+    height, width = 7, 9
+    grid = rng.integers(0, 5, height * width).astype(np.uint16)
+    wide_types = rng.random(5) < 0.5
+    drow, dcol = rng.integers(-3, 4, 12), rng.integers(-3, 4, 12)
+    changed = rng.choice(height * width, n, replace=False)
+    extra = rng.choice(height * width, n_extra, replace=False)
+    expected = set(extra.tolist())
+    for cell in changed:
+        for j in range(len(drow)):
+            row, col = cell // width - drow[j], cell % width - dcol[j]
+            inside = 0 <= row < height and 0 <= col < width
+            if inside and (j < n_narrow or wide_types[grid[row * width + col]]):
+                expected.add(row * width + col)
+    got = cells_near(changed, extra, grid, width, drow, dcol, n_narrow, wide_types)
+    assert got.tolist() == sorted(expected)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.lists(st.integers(0, 300), min_size=1, max_size=6))
+def test_a_digest_table_finds_what_was_added_and_nothing_else(seed, batches):
+    rng = np.random.default_rng(seed)
+    table, known = DigestTable(capacity=4), {}
+    for size in batches:
+        # few distinct high words: probes run past slots whose high word matches
+        digests = np.stack(
+            [rng.integers(0, 4, size, dtype=np.uint64) << np.uint64(62), rng.integers(0, 50, size)],
+            axis=1,
+        ).astype(np.uint64)
+        digests = np.unique(digests, axis=0)
+        found = table.find(digests)
+        expected = [known.get(tuple(d), -1) for d in digests.tolist()]
+        assert found.tolist() == expected
+        new = digests[found < 0]
+        ids = np.arange(len(known), len(known) + len(new))
+        table.add(new, ids)
+        known.update(zip(map(tuple, new.tolist()), ids.tolist(), strict=True))
+        assert len(table) == len(known)
+    everything = np.array(list(known), dtype=np.uint64).reshape(-1, 2)
+    assert table.find(everything).tolist() == list(known.values())

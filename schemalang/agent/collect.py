@@ -191,17 +191,19 @@ def collect_rows(
                     wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
                     if progress:
                         progress(min(int(_PROGRESS.value), frames))
-                for f in futures:
-                    f.result()  # raises what a worker raised
+                rows = sum(f.result() for f in futures)  # raises what a worker raised
         finally:
             _PROGRESS = None
-        merged = merge_datasets(load_dataset(path) for path in paths)
+        merged = merge_datasets((load_dataset(path) for path in paths), rows)
     release_freed_memory()
     return merged
 
 
-def _collect_to_file(job: tuple, path: Path) -> None:
-    save_dataset(_collect_stream(*job, progress=_count), path, compress=False)
+def _collect_to_file(job: tuple, path: Path) -> int:
+    """Collect one stream into ``path``; its number of rows."""
+    dataset = _collect_stream(*job, progress=_count)
+    save_dataset(dataset, path, compress=False)
+    return dataset.n_rows
 
 
 def _count(done_in_stream: int) -> None:
