@@ -10,13 +10,12 @@ from __future__ import annotations
 import numpy as np
 from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 
-from schemalang.kernels import group_rows
+from schemalang.kernels import BLOCK_BITS, group_rows, window_values
 
-VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``values``
-# bytes of per-cell rare-row indexes kept (each learning worker builds its own): at 100k frames
-# the anchors' cells would otherwise take ~600 MB per worker. Six brick and colour targets of
-# the 100k-frame stochastic dataset rebuilt 1014 indexes at 320 MB, 665 at 384, 1380 at 256
-# (about 15 ms each).
+VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``_type_counts``
+# bytes of per-cell rare-row indexes kept (each learning worker builds its own): the 100k-frame
+# stochastic dataset's 239 cells take 315 MB (two bytes a row), so none is built twice; past the
+# budget, each rebuild costs ~30 ms.
 RARE_ROWS_BUDGET = 320 << 20
 
 
@@ -68,16 +67,10 @@ class WindowFeatures:
         features = np.asarray(features, dtype=np.int64)
         action = self.is_action(features)
         k, a = self.split(np.where(action, 0, features))
-        # one flat lookup in a (feature, type) table: fancy 2-D indexing is several times slower
-        table = self._attrs_by_type[a].ravel()
-        offsets = np.arange(len(features)) * len(self.type_attrs)
-        out = np.empty((len(rows), len(features)), dtype=bool)
-        # a block of rows at a time: the index arrays are 8 bytes an entry, the answer one
-        step = max(1, VALUES_BLOCK // max(len(features), 1))
-        for start in range(0, len(rows), step):
-            at = self.windows.cells(rows[start : start + step], k).astype(np.intp)
-            at += offsets
-            out[start : start + step] = table.take(at)
+        w = self.windows
+        out = window_values(
+            w.narrow, w.wide, w.wide_row, UNSEEN_TYPE, rows, k, a, self._attrs_by_type
+        )
         if action.any():
             out[:, action] = self.actions[rows][:, None] == (
                 features[action] - self.n_cell_features
@@ -92,14 +85,8 @@ class WindowFeatures:
             return rows[self.actions[rows] == feature - self.n_cell_features]
         k, a = divmod(int(feature), self.n_attributes)
         found = self._rare_rows(k).rows_of(self._types_with[a])
-        if found is None:  # a common feature: read the cell of every row, a block at a time
-            has = self.type_attrs[:, a]
-            return np.concatenate(
-                [
-                    block[has.take(self.windows.cells(block, np.array([k]))[:, 0])]
-                    for block in np.split(rows, np.arange(VALUES_BLOCK, len(rows), VALUES_BLOCK))
-                ]
-            )
+        if found is None:  # a common feature: read the cell of every row
+            return rows[self.values(rows, np.array([feature]))[:, 0]]
         if among is None:
             return found
         at = np.minimum(np.searchsorted(rows, found), len(rows) - 1)
@@ -153,7 +140,9 @@ class _RareRows:
 
     The learner's anchors are rare features (see :mod:`schemalang.solver.greedy`), and finding
     the negatives that have one is otherwise a read of one cell of every row, strided across the
-    row-major matrix; with this it costs about as much as the rows it returns.
+    row-major matrix; with this it costs about as much as the rows it returns. A row is kept in
+    two bytes (its low 16 bits; the rest from its block's count), so that every cell's index
+    of a 100k-frame dataset (600 MB as int32) fits the budget and none is rebuilt.
     """
 
     def __init__(self, column: np.ndarray, n_types: int, share: int = 64):
@@ -161,9 +150,13 @@ class _RareRows:
         self.rare = counts <= len(column) // share
         self.counts = np.where(self.rare, counts, 0)
         self.starts = np.concatenate([[0], np.cumsum(self.counts)])
-        dtype = np.int32 if len(column) < 2**31 else np.int64  # one index per worker: halved
-        self.rows = group_rows(column, self.rare, self.starts, np.empty(self.starts[-1], dtype))
-        self.nbytes = self.rows.nbytes + self.counts.nbytes + self.starts.nbytes + self.rare.nbytes
+        self.low = np.empty(self.starts[-1], dtype=np.uint16)
+        self.block_counts = np.zeros((n_types, (len(column) >> BLOCK_BITS) + 1), dtype=np.int32)
+        group_rows(column, self.rare, self.starts, self.low, self.block_counts)
+        self._block_starts = np.arange(self.block_counts.shape[1], dtype=np.int64) << BLOCK_BITS
+        self.nbytes = sum(
+            a.nbytes for a in (self.low, self.block_counts, self.counts, self.starts, self.rare)
+        )
 
     def rows_of(self, types: np.ndarray) -> np.ndarray | None:
         """Ascending rows whose type is one of ``types``; None if one of them is common."""
@@ -173,10 +166,15 @@ class _RareRows:
         if len(types) == 0:
             return np.zeros(0, dtype=np.int64)
         if len(types) == 1:
-            return self.rows[self.starts[types[0]] : self.starts[types[0] + 1]]
-        found = np.concatenate([self.rows[self.starts[t] : self.starts[t + 1]] for t in types])
+            return self._rows(types[0])
+        found = np.concatenate([self._rows(t) for t in types])
         found.sort()
         return found
+
+    def _rows(self, t: int) -> np.ndarray:
+        """The rows of one rare type, ascending."""
+        low = self.low[self.starts[t] : self.starts[t + 1]]
+        return np.repeat(self._block_starts, self.block_counts[t]) | low
 
 
 class DenseFeatures:

@@ -27,13 +27,13 @@ import numpy as np
 from ortools.math_opt import (
     callback_pb2,
     model_parameters_pb2,
-    model_pb2,
     parameters_pb2,
     result_pb2,
 )
 from ortools.math_opt.core.python import solver as core_solver
 from ortools.math_opt.python import mathopt
 from ortools.sat.python import cp_model
+from schemalang.solver.lp_proto import covering_lp
 
 EPS = 1e-7
 # How much the anchor's rarity counts against the positives it covers. Squared, the anchor is
@@ -353,26 +353,12 @@ def _row_sums(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def _glop(cost: np.ndarray, rows: np.ndarray, fixed: np.ndarray) -> np.ndarray:
-    """Solve one covering LP with GLOP through MathOpt's proto interface, the model filled from
-    numpy arrays. (MathOpt's ``Model`` would turn the proto into a model and back, and parse a
-    basis we never use: over half the time of these small LPs, measured.)"""
+    """Solve one covering LP with GLOP through MathOpt's proto interface, the model encoded
+    from numpy arrays (:mod:`schemalang.solver.lp_proto`). (MathOpt's ``Model`` would turn
+    the proto into a model and back, and parse a basis we never use: over half the time of
+    these small LPs, measured.)"""
     n = len(cost)
-    proto = model_pb2.ModelProto()
-    proto.variables.ids.extend(range(n))
-    proto.variables.lower_bounds.extend(fixed.astype(np.float64).tolist())
-    proto.variables.upper_bounds.extend([1.0] * n)
-    proto.variables.integers.extend([False] * n)
-    proto.objective.maximize = False
-    proto.objective.linear_coefficients.ids.extend(range(n))
-    proto.objective.linear_coefficients.values.extend(np.asarray(cost, dtype=np.float64).tolist())
-    m = len(rows)
-    proto.linear_constraints.ids.extend(range(m))
-    proto.linear_constraints.lower_bounds.extend([1.0] * m)
-    proto.linear_constraints.upper_bounds.extend([float("inf")] * m)
-    r, c = np.nonzero(rows)
-    proto.linear_constraint_matrix.row_ids.extend(r.tolist())
-    proto.linear_constraint_matrix.column_ids.extend(c.tolist())
-    proto.linear_constraint_matrix.coefficients.extend([1.0] * len(r))
+    proto = covering_lp(np.asarray(cost, dtype=np.float64), rows, fixed)
     result = core_solver.solve(
         proto,
         mathopt.SolverType.GLOP.value,

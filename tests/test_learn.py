@@ -156,6 +156,17 @@ def test_window_features_read_the_cell_types_attributes(mini_learner, monkeypatc
     assert budget is None or len(f._rare) == 1
 
 
+def test_a_rare_row_index_returns_the_rows_of_its_rare_types_across_blocks():
+    rng = np.random.default_rng(3)
+    n = 3 * 65536 + 1234  # rows in several 65536-row blocks
+    column = rng.choice(6, n, p=[0.9, 0.04, 0.03, 0.02, 0.008, 0.002]).astype(np.uint16)
+    index = features_module._RareRows(column, 7, share=20)  # rare: fewer than n / 20 rows
+    assert index.rows_of(np.array([0])) is None and index.rows_of(np.array([0, 3])) is None
+    for types in ([1], [5], [6], [2, 4], [1, 3, 5]):
+        expected = np.flatnonzero(np.isin(column, types))
+        assert np.array_equal(index.rows_of(np.array(types)), expected)
+
+
 @pytest.fixture(scope="module")
 def mini_learner():
     dataset = collect_rows("mini", 800, seed=1, deterministic=True)
