@@ -12,7 +12,7 @@ import multiprocessing
 import os
 import shutil
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -57,10 +57,13 @@ def checkpoint_dir(output: Path) -> Path:
     return output.with_name(output.name + ".ckpt")
 
 
-def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> Dataset:
-    """The job's rows: from the checkpoint if a killed run left them, else collected now."""
+def _cached_or_collected(
+    job: LearnJob, rows_path: Path, log, workers: int, saver: ThreadPoolExecutor
+) -> tuple[Dataset, Future | None]:
+    """The job's rows: from the checkpoint if a killed run left them, else collected now and
+    written to it by ``saver``, in the background (the future of that write)."""
     if rows_path.exists():
-        return load_dataset(rows_path)
+        return load_dataset(rows_path), None
 
     def collected(done: int) -> None:
         if log:
@@ -77,8 +80,7 @@ def _cached_or_collected(job: LearnJob, rows_path: Path, log, workers: int) -> D
         progress=collected,
         workers=workers,
     )
-    save_dataset(dataset, rows_path)
-    return dataset
+    return dataset, saver.submit(save_dataset, dataset, rows_path)
 
 
 _LEARNER: Learner | None = None  # inherited by forked workers
@@ -120,8 +122,11 @@ def run_learn(
     ckpt.mkdir(parents=True, exist_ok=True)
     atomic_write_text(meta_path, json.dumps(asdict(job), indent=1))
     vocabulary = vocabulary_of(job.env)
+    # the rows' checkpoint is compressed in a thread while the learner sets up (zlib lets go of
+    # the interpreter lock), and finished before the workers fork: a fork copies no thread
+    saver, saving = ThreadPoolExecutor(1), None
     if dataset is None:
-        dataset = _cached_or_collected(job, rows_path, log, workers)
+        dataset, saving = _cached_or_collected(job, rows_path, log, workers, saver)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
     config = LearnConfig(budget=job.budget, min_support=job.min_support)
     derived = [d.attribute.key for d in DERIVED]
@@ -129,8 +134,15 @@ def run_learn(
     units = [("attribute", a) for a in learner.changing_attributes()]
     units += [("reward", name) for name in REWARDS]
     names = [vocabulary[w] if k == "attribute" else f"reward {w}" for k, w in units]
-    todo = [u for u, n in zip(units, names, strict=True) if n not in finished]
+    # the rewards first: learned last, the positive reward (~7 s) left one worker idle; the
+    # model lists the targets in ``units`` order whatever the order they are learned in
+    order = sorted(range(len(units)), key=lambda i: units[i][0] != "reward")
+    todo = [units[i] for i in order if names[i] not in finished]
+    todo_names = [names[i] for i in order if names[i] not in finished]
     _LEARNER = learner
+    if saving is not None:
+        saving.result()  # raises what the write raised
+    saver.shutdown()
     release_freed_memory()  # before the workers fork: each would count what the heap holds
     workers = workers or os.cpu_count() or 1
     done_count = len(units) - len(todo)
@@ -149,7 +161,6 @@ def run_learn(
         if log:
             log("learn", done_count, len(units))
 
-    todo_names = [n for u, n in zip(units, names, strict=True) if n not in finished]
     if workers > 1 and len(todo) > 1:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(workers, mp_context=context) as pool:
