@@ -10,8 +10,11 @@ from __future__ import annotations
 import gc
 import threading
 import time
+from collections import deque
 from collections.abc import Iterable
+from itertools import repeat
 
+import pysolvers  # python-sat's compiled backends
 from pysat.solvers import Solver, SolverNames
 from schemalang.solver.work import PROPAGATIONS_PER_CONFLICT, SECONDS_PER_PROPAGATION
 
@@ -25,6 +28,11 @@ _REFUSED |= {"ergo": "is not a CDCL solver with assumptions"}
 # How a work budget reaches a solver: as a propagation limit, except for these families.
 _CONFLICTS_ONLY = {"cadical103", "cadical153", "cadical195", "cadical300"}  # conflicts only
 _TIME_ONLY = {"maplecm", "maplesat", "cryptosat"}  # neither: the equivalent in wall-clock time
+
+# Backends whose clauses go straight to the compiled function, past python-sat's wrapper (which
+# only notes a root-level conflict, that the next solve call reports anyway): a third of the
+# cost of adding the ~100k clauses of a decision. Family: (handle attribute, function).
+_DIRECT_ADD = {"glucose4": ("glucose", pysolvers.glucose41_add_cl)}
 
 SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
 SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
@@ -75,7 +83,15 @@ class SatSolver:
         enabled = gc.isenabled()
         gc.disable()
         try:
-            add = self._solver.solver.add_clause  # the backend itself: one wrapper call less
+            backend = self._solver.solver
+            if self.family in _DIRECT_ADD:
+                attribute, add = _DIRECT_ADD[self.family]
+                clauses = clauses if isinstance(clauses, list) else list(clauses)
+                # consumed in C: no Python loop around the calls
+                deque(map(add, repeat(getattr(backend, attribute)), clauses), maxlen=0)
+                self.n_clauses += len(clauses)
+                return
+            add = backend.add_clause  # the backend itself: one wrapper call less
             n = 0
             for clause in clauses:
                 add(clause)
