@@ -1,0 +1,35 @@
+"""Collecting speed: frames of a variation played into a row store, in one process.
+
+    python bench/collect.py [--env mini] [--frames 5000] [--repeat 3]
+
+Prints the seconds per run and the rows made. A fixed workload that changes only with the
+collector: run it beside a timed learning job to tell a slow machine from a slow change
+(it took 2.9 s for 5,000 Mini frames on a quick hour of the 2-core development machine,
+4.2-5.4 s on a slow one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from schemalang.agent.collect import collect_rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="mini")
+    parser.add_argument("--frames", type=int, default=5000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    for run in range(args.repeat + 1):  # the first run also compiles the kernels (cached)
+        start = time.perf_counter()
+        dataset = collect_rows(args.env, args.frames, args.seed, workers=1)
+        seconds = time.perf_counter() - start
+        label = "warm-up" if run == 0 else f"run {run}"
+        print(f"{label}: {args.frames} frames in {seconds:.2f} s, {dataset.n_rows} rows")
+
+
+if __name__ == "__main__":
+    main()
