@@ -39,10 +39,12 @@ class DigestTable:
 
     def add(self, digests: np.ndarray, ids: np.ndarray) -> None:
         """Store new digests (none already in the table, none twice) with their ids."""
-        digests = _pairs(digests)
+        digests, ids = _pairs(digests), np.asarray(ids, dtype=np.int64)
+        if len(ids) and (ids.min() < 0 or ids.max() > np.iinfo(np.int32).max):
+            raise ValueError("a digest table holds ids from 0 to 2**31 - 1")
         if (self.n + len(digests)) > MAX_LOAD * len(self._ids):
             self._grow(self.n + len(digests))
-        table_insert(self._high, self._low, self._ids, digests, np.asarray(ids, np.int32))
+        table_insert(self._high, self._low, self._ids, digests, ids.astype(np.int32))
         self.n += len(digests)
 
     def _grow(self, needed: int) -> None:

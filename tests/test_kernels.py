@@ -1,6 +1,7 @@
 """The compiled kernels equal the numpy expressions they stand for."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from schemalang.solver.digest_table import DigestTable
@@ -149,3 +150,9 @@ def test_a_digest_table_finds_what_was_added_and_nothing_else(seed, batches):
         assert len(table) == len(known)
     everything = np.array(list(known), dtype=np.uint64).reshape(-1, 2)
     assert table.find(everything).tolist() == list(known.values())
+
+
+def test_a_digest_table_refuses_ids_it_cannot_hold():
+    for bad in (2**31, -1):  # -1 marks an empty slot
+        with pytest.raises(ValueError, match="ids from 0"):
+            DigestTable().add(np.array([[1, 2]], dtype=np.uint64), [bad])
