@@ -309,17 +309,15 @@ class Unrolled:
         g_schema, g_cell = schema_of[~certain], cell_of[~certain]
         c_schema, c_cell = schema_of[certain], cell_of[certain]
 
-        # the next layer, sparse: only heads of firings and current unknowns can change
-        def heads(schemas, cell_of, which):
-            sel = kind[schemas] == which
-            return head[schemas[sel]] * cells + cell_of[sel]
-
-        act_may = np.concatenate(
-            (heads(g_schema, g_cell, ACTIVATE), heads(c_schema, c_cell, ACTIVATE))
-        )
-        act_must = heads(c_schema, c_cell, ACTIVATE)
-        deact_may_x = heads(g_schema, g_cell, DEACTIVATE)
-        deact_must = heads(c_schema, c_cell, DEACTIVATE)
+        # the next layer, sparse: only heads of firings and current unknowns can change (a
+        # reward's "head" entry is meaningless and never read: its kind filters it out)
+        g_kind, c_kind = kind[g_schema], kind[c_schema]
+        g_head = head[g_schema] * cells + g_cell
+        c_head = head[c_schema] * cells + c_cell
+        act_must = c_head[c_kind == ACTIVATE]
+        act_may = np.concatenate((g_head[g_kind == ACTIVATE], act_must))
+        deact_may_x = g_head[g_kind == DEACTIVATE]
+        deact_must = c_head[c_kind == DEACTIVATE]
         candidates = unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
         derived_now = candidates[network.is_derived[candidates // cells]]
         candidates = candidates[~network.is_derived[candidates // cells]]  # computed below
@@ -358,8 +356,6 @@ class Unrolled:
         prev = np.where(is_derived, -1, var_of[next_unknown])
         prev_known = prev >= 0
         prev_true = was_must[unknown] & ~is_derived
-        g_head = head[g_schema] * cells + g_cell
-        g_kind = kind[g_schema]
         next_of[next_unknown] = np.arange(n_next)
         target = next_of[g_head]
         next_of[next_unknown] = -1
@@ -383,7 +379,7 @@ class Unrolled:
         for r in range(n_rewards):
             mine = np.flatnonzero((g_kind == REWARD) & (head[g_schema] == r))
             reward_groundings.append(mine)
-            if np.any((kind[c_schema] == REWARD) & (head[c_schema] == r)):
+            if np.any((c_kind == REWARD) & (head[c_schema] == r)):
                 reward_var[r] = -2
             elif mine.size:
                 top += 1
