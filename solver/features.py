@@ -100,7 +100,8 @@ class WindowFeatures:
         index = _RareRows(self.windows.column(k), len(self.type_attrs))
         # past the budget the least used go (ties: the oldest); the new one too if it is the
         # least used. Each seed's anchor search reads its cells in turn, a cycle that evicting
-        # the least recently used thrashes (the six targets above: 920 rebuilds at 384 MB).
+        # the least recently used thrashes (six brick and colour targets at 100k frames, rows
+        # as int32: 920 rebuilds at 384 MB so, 665 by use).
         self._rare[k] = index
         self._rare_bytes += index.nbytes
         while self._rare_bytes > RARE_ROWS_BUDGET and len(self._rare) > 1:
