@@ -76,8 +76,9 @@ class VarMap:
     def grow(self, n_ids: int) -> None:
         """Make room for network ids up to ``n_ids`` (the unrolling went further)."""
         if n_ids >= self.to_solver.size:
-            extra = np.zeros(max(n_ids + 1, 2 * self.to_solver.size) - self.to_solver.size)
-            self.to_solver = np.concatenate((self.to_solver, extra.astype(np.int64)))
+            grown = np.zeros(max(n_ids + 1, 2 * self.to_solver.size), dtype=np.int64)
+            grown[: self.to_solver.size] = self.to_solver
+            self.to_solver = grown
 
     def fresh(self) -> int:
         """A new solver variable for an encoding auxiliary."""

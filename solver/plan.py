@@ -31,7 +31,7 @@ from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
 from schemalang.solver.rollout import rollout, vanishing_attributes
 from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
-from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled, prev_vars
+from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled
 from schemalang.solver.work import SECONDS_PER_PROPAGATION, WorkBudget, nominal_seconds
 
 from schemalang.network import Network
@@ -329,23 +329,6 @@ class Problem:
                 self._present[t] = self._any(self._solver_ids(layer.var[where]))
         return self._present[t]
 
-    def _folded_clauses(self) -> int:
-        """Clauses of the whole unrolled network after folding (as if every gate were emitted)."""
-        total = 0
-        n_act = len(self.network.actions)
-        for t, step in enumerate(self.unrolled.steps):
-            total += 1 + n_act * (n_act - 1) // 2 if n_act else 0
-            lits = int((step.g_lits >= 0).sum()) + int((step.g_action >= 0).sum())
-            total += lits + step.g_var.size
-            prev_var = prev_vars(step, self.unrolled.layers[t].var)
-            own = (step.stay > 0) & (step.stay != prev_var)
-            n_p = np.diff(step.p_ptr)
-            total += int((own & (prev_var > 0)).sum()) + int(n_p[own].sum()) + int(own.sum())
-            total += step.h_idx.size + int((step.stay > 0).sum()) + step.stay.size
-            total += step.a_idx.size  # a derived entry: a binary per member, one long clause
-            total += sum(g.size + 1 for g in step.reward_groundings if g.size)
-        return total
-
     # ------------------------------------------------------------------ reading models
     def _actions(self, steps: int) -> tuple[str, ...]:
         true = self.sat.true_set()
@@ -392,7 +375,7 @@ class Problem:
         stats = replace(self.stats)
         u = self.unrolled
         stats.horizon, stats.unrolled_steps = self.horizon, len(u.steps)
-        stats.clauses_naive, stats.clauses_folded = u.naive_clauses, self._folded_clauses()
+        stats.clauses_naive, stats.clauses_folded = u.naive_clauses, u.folded_clauses
         stats.unroll_time = self._setup_time + u.seconds
         stats.variables = self.encoder.vars.top
         stats.clauses_emitted = self.sat.n_clauses

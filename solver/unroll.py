@@ -15,15 +15,16 @@ groundings, then the next layer's unknown entries, their "stay" variables and th
 from __future__ import annotations
 
 import copy
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from schemalang.solver.sorted_values import unique
+from schemalang.solver.step_kernel import advance
 
-from schemalang.kernels import split_certain, update_firings
-from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
+from schemalang.kernels import update_firings
+from schemalang.network import REWARD, Network
 
 
 @dataclass
@@ -62,6 +63,7 @@ class Step:
     # per reward: -1 constant false, -2 constant true, else its variable; and its groundings
     reward_var: np.ndarray
     reward_groundings: list[np.ndarray] = field(default_factory=list)
+    folded_clauses: int = 0  # its clauses after folding, as if every gate were emitted
 
 
 def take(values: np.ndarray, index: np.ndarray) -> np.ndarray:
@@ -76,30 +78,9 @@ def prev_vars(step: Step, previous_layer_var: np.ndarray) -> np.ndarray:
     return take(previous_layer_var, step.prev)
 
 
-def _group(keys: np.ndarray, members: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """CSR of ``members`` grouped by ``keys`` in 0..n-1."""
-    order = np.argsort(keys, kind="stable")
-    ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
-    return ptr, members[order]
-
-
 def extended_flat(state: np.ndarray) -> np.ndarray:
     """The state as one flat array with the two constant slots of :class:`Firings` after it."""
     return np.concatenate((state.reshape(-1), [True, False]))
-
-
-class _Flags:
-    """Membership tests on flat entries through one reusable boolean scratch array."""
-
-    def __init__(self, size: int):
-        self.scratch = np.zeros(size, dtype=bool)
-
-    def test(self, values: np.ndarray, members: np.ndarray) -> np.ndarray:
-        self.scratch[members] = True
-        out = self.scratch[values]
-        self.scratch[members] = False
-        return out
 
 
 class Firings:
@@ -191,6 +172,32 @@ class Firings:
         )
 
 
+class StepScratch:
+    """The per-entry work arrays of :func:`advance`, which leaves them as it found them (-1 or
+    false): unrollings in one thread share one set, since allocating them (~20 MB for a
+    Standard frame) cost more than a cheap decision's whole forward pass."""
+
+    _local = threading.local()
+
+    def __init__(self, n_entries: int, cells: int):
+        self.shape = (n_entries, cells)
+        self.arrays = (
+            np.full(n_entries + 2, -1, dtype=np.int32),  # entry -> its index in the layer
+            np.zeros(n_entries, dtype=np.uint8),  # what the step's groundings do to an entry
+            np.full(n_entries, -1, dtype=np.int32),  # entry -> its index in the next layer
+            np.zeros(cells, dtype=bool),
+            np.full(cells, -1, dtype=np.int64),
+        )
+
+    @classmethod
+    def for_thread(cls, n_entries: int, cells: int) -> StepScratch:
+        """This thread's scratch for states of that size (one size kept at a time)."""
+        scratch = getattr(cls._local, "scratch", None)
+        if scratch is None or scratch.shape != (n_entries, cells):
+            scratch = cls._local.scratch = cls(n_entries, cells)
+        return scratch
+
+
 def _naive_clauses_per_step(network: Network, cells: int) -> int:
     """Clauses one step of the unfolded grounding would have (every schema at every cell)."""
     n_attr = len(network.attributes)
@@ -249,11 +256,9 @@ class Unrolled:
         self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64), must_count)]
         self.steps: list[Step] = []
         self.top = 0  # the highest variable id in use
-        self._var_of = np.full(n_attr * cells + 2, -1, dtype=np.int32)  # entry -> index in layer
-        self._next_of = np.full(n_attr * cells, -1, dtype=np.int64)  # the same, next layer
-        self._flags = _Flags(n_attr * cells)
         self._mismatched = network.derived_mismatches(self._must, cells)  # set right in step 1
-        self._cell_slot = np.full(cells, -1, dtype=np.int64)
+        self._scratch = StepScratch.for_thread(n_attr * cells, cells)
+        self._derived = _derived_arrays(network)
         self._kept = 0
         self._naive_per_step = _naive_clauses_per_step(network, cells)
 
@@ -266,6 +271,11 @@ class Unrolled:
     def naive_clauses(self) -> int:
         """Clauses of the full grounding of the steps built, with nothing folded."""
         return self._naive_per_step * len(self.steps)
+
+    @property
+    def folded_clauses(self) -> int:
+        """Clauses of the steps built after folding, as if every gate were emitted."""
+        return sum(step.folded_clauses for step in self.steps)
 
     def extend(self, t: int, out_of_time: Callable[[], bool] | None = None) -> int:
         """Unroll up to step ``t`` (at most the requested horizon); the steps now built.
@@ -291,106 +301,29 @@ class Unrolled:
         return np.where(codes == -1, 0, np.where(codes == -2, 1, 2))
 
     def _advance(self) -> None:
-        network, cells, flags = self.network, self.cells, self._flags
-        flat_must, flat_may, var_of, next_of = self._must, self._may, self._var_of, self._next_of
-        firings, layer = self._firings, self.layers[-1]
+        network, firings, layer = self.network, self._firings, self.layers[-1]
         self.firings_seen += firings.keys.size
-        kind, head = network.head_kind, network.head_index
-        n_act, n_rewards = len(network.actions), len(network.rewards)
-        top = self.top
-        actions = np.arange(top + 1, top + 1 + n_act, dtype=np.int64)
-        top += n_act
-        var_of[layer.unknown] = np.arange(layer.unknown.size)
-        schema_of, cell_of = np.divmod(firings.keys, cells)
-        # a grounding is certain when its literals are all definitely true (and no action
-        # choice is involved); the may-state holds them all, so one firing serves both, and a
-        # literal is then either definitely true or an unknown entry (with a layer index)
-        certain, g_lits = split_certain(firings.lits, var_of, schema_of, self._definite)
-        g_schema, g_cell = schema_of[~certain], cell_of[~certain]
-        c_schema, c_cell = schema_of[certain], cell_of[certain]
-
-        # the next layer, sparse: only heads of firings and current unknowns can change (a
-        # reward's "head" entry is meaningless and never read: its kind filters it out)
-        g_kind, c_kind = kind[g_schema], kind[c_schema]
-        g_head = head[g_schema] * cells + g_cell
-        c_head = head[c_schema] * cells + c_cell
-        act_must = c_head[c_kind == ACTIVATE]
-        act_may = np.concatenate((g_head[g_kind == ACTIVATE], act_must))
-        deact_may_x = g_head[g_kind == DEACTIVATE]
-        deact_must = c_head[c_kind == DEACTIVATE]
-        candidates = unique(np.concatenate((layer.unknown, act_may, deact_may_x, deact_must)))
-        derived_now = candidates[network.is_derived[candidates // cells]]
-        candidates = candidates[~network.is_derived[candidates // cells]]  # computed below
-        was_must = flat_must[candidates]
-        was_may = was_must | (var_of[candidates] >= 0)
-        is_act_must = flags.test(candidates, act_must)
-        is_act_may = flags.test(candidates, act_may)
-        is_deact_must = flags.test(candidates, deact_must)
-        is_deact_may = is_deact_must | flags.test(candidates, deact_may_x)
-        now_must = (was_must & ~is_deact_may) | is_act_must
-        now_may = (was_may & ~is_deact_must) | is_act_may
-        flat_must[candidates] = now_must
-        flat_may[candidates] = now_may
-        if network.derived:
-            candidates, was_must, was_may, now_must, now_may = self._derived_step(
-                derived_now, candidates, was_must, was_may, now_must, now_may
-            )
-        must_count = layer.must_count + np.bincount(
-            candidates // cells,
-            weights=now_must.astype(np.int64) - was_must,
-            minlength=layer.must_count.size,
-        ).astype(np.int64)
-        unknown = now_may & ~now_must
-        next_unknown = candidates[unknown]
-        is_derived = network.is_derived[next_unknown // cells]
-
-        # gates of the unknown groundings: literal entries are definitely true or unknown
+        n_act = len(network.actions)
+        actions = np.arange(self.top + 1, self.top + 1 + n_act, dtype=np.int64)
+        (
+            g_schema, g_cell, g_var, g_action, g_lits, prev, prev_true, stay, p_ptr, p_idx,
+            h_ptr, h_idx, a_ptr, a_idx, reward_var, r_ptr, r_idx, next_unknown, x_var,
+            must_count, changed, self.top, folded,
+        ) = advance(
+            firings.keys, firings.lits, self._definite, network.head_kind, network.head_index,
+            network.action, len(network.rewards), layer.unknown, layer.var, layer.must_count,
+            self._must, self._may, network.is_derived, *self._derived, self._mismatched,
+            *self._scratch.arrays, self.cells, n_act, self.top + n_act,
+        )  # fmt: skip
+        self._mismatched = self._mismatched[:0]  # the first step set every cell right
         self._kept += g_schema.size
-        g_var = np.arange(top + 1, top + 1 + g_schema.size, dtype=np.int64)
-        top += g_schema.size
-
-        # the next layer's entries: previous value, stay, and the groundings that feed them
-        n_next = next_unknown.size
-        x_var = np.arange(top + 1, top + 1 + n_next, dtype=np.int64)
-        top += n_next
-        prev = np.where(is_derived, -1, var_of[next_unknown])
-        prev_known = prev >= 0
-        prev_true = was_must[unknown] & ~is_derived
-        next_of[next_unknown] = np.arange(n_next)
-        target = next_of[g_head]
-        next_of[next_unknown] = -1
-        target_ok = target >= 0
-        is_p = target_ok & (g_kind == DEACTIVATE)
-        is_h = target_ok & (g_kind == ACTIVATE)
-        p_ptr, p_idx = _group(target[is_p], np.flatnonzero(is_p), n_next)
-        h_ptr, h_idx = _group(target[is_h], np.flatnonzero(is_h), n_next)
-        n_p = np.diff(p_ptr)
-        stay_const_false = ~(prev_known | prev_true) | flags.test(next_unknown, deact_must)
-        a_ptr, a_idx = self._derived_members(next_unknown)
-        needs_var = ~stay_const_false & ~(prev_known & (n_p == 0))
-        stay = np.zeros(n_next, dtype=np.int64)
-        stay[needs_var] = np.arange(top + 1, top + 1 + int(needs_var.sum()))
-        top += int(needs_var.sum())
-        alias = ~stay_const_false & prev_known & (n_p == 0)
-        stay[alias] = layer.var[prev[alias]]
-
-        reward_var = np.full(n_rewards, -1, dtype=np.int64)
-        reward_groundings = []
-        for r in range(n_rewards):
-            mine = np.flatnonzero((g_kind == REWARD) & (head[g_schema] == r))
-            reward_groundings.append(mine)
-            if np.any((c_kind == REWARD) & (head[c_schema] == r)):
-                reward_var[r] = -2
-            elif mine.size:
-                top += 1
-                reward_var[r] = top
         self.steps.append(
             Step(
                 actions=actions,
                 g_schema=g_schema,
                 g_cell=g_cell,
                 g_var=g_var,
-                g_action=network.action[g_schema],
+                g_action=g_action,
                 g_lits=g_lits,
                 prev=prev,
                 prev_true=prev_true,
@@ -402,57 +335,32 @@ class Unrolled:
                 a_ptr=a_ptr,
                 a_idx=a_idx,
                 reward_var=reward_var,
-                reward_groundings=reward_groundings,
+                reward_groundings=[r_idx[r_ptr[r] : r_ptr[r + 1]] for r in range(r_ptr.size - 1)],
+                folded_clauses=folded,
             )
         )
-        self.top = top
-        var_of[layer.unknown] = -1
-        firings.update(candidates[now_may != was_may], flat_may)
+        firings.update(changed, self._may)
         self.layers.append(Layer(next_unknown, x_var, must_count))
 
-    def _derived_step(self, derived_now, candidates, was_must, was_may, now_must, now_may):
-        """The derived attributes once their members' next-layer entries are written, where a
-        member may have changed (and where the derived entry was unknown): a presence must be
-        true where a member must, may be where one may; an absence must be true where no
-        member may be, may be where none must. Merged into the (sorted) candidate arrays."""
-        network, cells = self.network, self.cells
-        parts = [(candidates, was_must, was_may, now_must, now_may)]
-        for d in network.derived:
-            at = (
-                candidates[d.member_mask[candidates // cells]] % cells,
-                derived_now[derived_now // cells == d.attribute] % cells,
-                self._mismatched,
-            )
-            cells_at = unique(np.concatenate(at))
-            entries = d.attribute * cells + cells_at
-            must, may = d.at(self._must, cells_at, cells), d.at(self._may, cells_at, cells)
-            if d.negated:
-                must, may = may, must
-            old_must = self._must[entries]
-            parts.append((entries, old_must, old_must | (self._var_of[entries] >= 0), must, may))
-            self._must[entries], self._may[entries] = must, may
-        self._mismatched = self._mismatched[:0]
-        merged = [np.concatenate(column) for column in zip(*parts, strict=True)]
-        order = np.argsort(merged[0], kind="stable")
-        return tuple(column[order] for column in merged)
 
-    def _derived_members(self, next_unknown: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """CSR over the next layer's entries: for a derived entry, its members' unknown
-        entries in its cell (at least one: it is unknown only when some member is)."""
-        slot, cells = self._cell_slot, self.cells
-        attr, cell = np.divmod(next_unknown, cells)
-        owners, members = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
-        for d in self.network.derived:
-            where = np.flatnonzero(attr == d.attribute)
-            if not where.size:
-                continue
-            others = np.flatnonzero(d.member_mask[attr])
-            slot[cell[where]] = where
-            owner = slot[cell[others]]
-            slot[cell[where]] = -1
-            owners.append(owner[owner >= 0])
-            members.append(others[owner >= 0])
-        return _group(np.concatenate(owners), np.concatenate(members), next_unknown.size)
+def _derived_arrays(network: Network) -> tuple[np.ndarray, ...]:
+    """The network's derived attributes as arrays for :func:`advance`: attribute, whether an
+    absence, members (CSR) and a member mask per derived attribute."""
+    derived = network.derived
+    n_attr = len(network.attributes)
+    ptr = np.zeros(len(derived) + 1, dtype=np.int64)
+    np.cumsum([d.members.size for d in derived], out=ptr[1:])
+    members = np.concatenate([np.zeros(0, np.int64), *(d.members for d in derived)])
+    mask = np.zeros((len(derived), n_attr), dtype=bool)
+    for i, d in enumerate(derived):
+        mask[i] = d.member_mask
+    return (
+        np.array([d.attribute for d in derived], dtype=np.int64),
+        np.array([d.negated for d in derived], dtype=bool),
+        ptr,
+        members.astype(np.int64),
+        mask,
+    )
 
 
 def unroll(
