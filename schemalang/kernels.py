@@ -224,32 +224,6 @@ def any_member(flat, members, cells, n_cells):
 
 
 @njit(cache=True, nogil=True)
-def split_certain(lits, var_of, schemas, definite):
-    """Which groundings are certain — ``(var_of[lits] < 0).all(axis=1) & definite[schemas]``
-    — and the literal variables ``var_of[lits]`` of the others, in order."""
-    n, width = lits.shape
-    certain = np.empty(n, dtype=np.bool_)
-    n_uncertain = 0
-    for i in range(n):
-        sure = definite[schemas[i]]
-        if sure:
-            for c in range(width):
-                if var_of[lits[i, c]] >= 0:
-                    sure = False
-                    break
-        certain[i] = sure
-        n_uncertain += not sure
-    out = np.empty((n_uncertain, width), dtype=var_of.dtype)
-    k = 0
-    for i in range(n):
-        if not certain[i]:
-            for c in range(width):
-                out[k, c] = var_of[lits[i, c]]
-            k += 1
-    return certain, out
-
-
-@njit(cache=True, nogil=True)
 def digest_rows(keys, multipliers):
     """``keys.astype(np.uint64) @ multipliers`` (wrapping around 2**64): two linear hashes of
     each row of a uint16 matrix."""

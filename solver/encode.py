@@ -69,16 +69,23 @@ class VarMap:
     handing those ids to the solver would make every model as long as the whole unrolling.
     """
 
-    def __init__(self, n_ids: int):
-        self.to_solver = np.zeros(n_ids + 1, dtype=np.int64)
+    def __init__(self):
+        # sized by the highest id numbered, not by the unrolling's id space (millions of
+        # ids, most never emitted: zeroing that much again per decision cost ~5 ms)
+        self.to_solver = np.zeros(1, dtype=np.int64)
         self.top = 0
 
-    def grow(self, n_ids: int) -> None:
-        """Make room for network ids up to ``n_ids`` (the unrolling went further)."""
-        if n_ids >= self.to_solver.size:
-            grown = np.zeros(max(n_ids + 1, 2 * self.to_solver.size), dtype=np.int64)
+    def _cover(self, highest: int) -> None:
+        if highest >= self.to_solver.size:
+            grown = np.zeros(max(highest + 1, 2 * self.to_solver.size), dtype=np.int64)
             grown[: self.to_solver.size] = self.to_solver
             self.to_solver = grown
+
+    def lookup(self, ids: np.ndarray) -> np.ndarray:
+        """The solver ids of positive network ids, 0 for those not numbered."""
+        ids = np.asarray(ids, dtype=np.int64)
+        inside = ids < self.to_solver.size
+        return np.where(inside, self.to_solver[np.where(inside, ids, 0)], 0)
 
     def fresh(self) -> int:
         """A new solver variable for an encoding auxiliary."""
@@ -88,6 +95,8 @@ class VarMap:
     def map(self, ids: np.ndarray) -> np.ndarray:
         """Signed network ids (0 = padding) to signed solver ids, numbering new ones."""
         magnitude = np.abs(ids)
+        if magnitude.size:
+            self._cover(int(magnitude.max()))
         new = magnitude[(magnitude > 0) & (self.to_solver[magnitude] == 0)]
         if new.size:
             new = unique(new)
@@ -102,7 +111,7 @@ class Encoder:
     def __init__(self, unrolled: Unrolled, sink: Callable[[list[Clause]], None]):
         self.u = unrolled
         self.sink = sink
-        self.vars = VarMap(unrolled.top)
+        self.vars = VarMap()
         self.n_clauses = 0
         self._g_done: list[np.ndarray] = []  # per step built: which gates were emitted
         self._x_done: list[np.ndarray] = []  # per layer
@@ -113,7 +122,6 @@ class Encoder:
     def sync(self) -> None:
         """Take in the steps the unrolling has built since the last call."""
         u = self.u
-        self.vars.grow(u.top)
         for step in u.steps[len(self._g_done) :]:
             self._g_done.append(np.zeros(step.g_var.size, dtype=bool))
             self._r_done.append(np.zeros(len(step.reward_var), dtype=bool))

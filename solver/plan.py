@@ -335,7 +335,7 @@ class Problem:
         names = self.network.actions
         plan = []
         for step in self.unrolled.steps[:steps]:
-            ids = self.encoder.vars.to_solver[step.actions].tolist()
+            ids = self.encoder.vars.lookup(step.actions).tolist()
             chosen = [i for i, v in enumerate(ids) if v in true]
             plan.append(names[chosen[0]] if chosen else names[0])
         return tuple(plan)
@@ -346,7 +346,7 @@ class Problem:
         layer = self.unrolled.layers[t]
         encoded = self.encoder.encoded_entries(t)
         true = self.sat.true_set()
-        ids = self.encoder.vars.to_solver[layer.var[encoded]].tolist()
+        ids = self.encoder.vars.lookup(layer.var[encoded]).tolist()
         values = np.array([v in true for v in ids], dtype=bool)
         return layer.unknown[encoded], values
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from schemalang.kernels import split_certain
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD
 
 # bits of the per-entry scratch flags: a candidate, and what the step's groundings do to it
@@ -40,17 +39,18 @@ def _group_by(keys, n):
 
 @njit(cache=True, nogil=True)
 def _derived_entries(
-    plain, derived_now, mismatched, flat_must, flat_may, var_of, cells, d, d_attr, d_negated,
+    moved, derived_now, mismatched, flat_must, flat_may, var_of, cells, d, d_attr, d_negated,
     d_ptr, d_members, d_mask, cell_mark,
 ):  # fmt: skip
-    """Derived attribute ``d`` where a member may have changed, where it was unknown and at
-    the mismatched cells: (entries, old must, old may, new must, new may), written to the
-    flat states. A presence must be true where a member must, may be where one may; an
-    absence must be true where no member may be, may be where none must."""
+    """Derived attribute ``d`` where a member ``moved`` (its must or may value changed),
+    where it was unknown and at the mismatched cells (elsewhere it cannot change): (entries,
+    old must, old may, new must, new may), written to the flat states. A presence must be
+    true where a member must, may be where one may; an absence must be true where no member
+    may be, may be where none must."""
     attr = d_attr[d]
-    at = np.empty(plain.size + derived_now.size + mismatched.size, dtype=np.int64)
+    at = np.empty(moved.size + derived_now.size + mismatched.size, dtype=np.int64)
     n = 0
-    for e in plain:
+    for e in moved:
         if d_mask[d, e // cells] and not cell_mark[e % cells]:
             cell_mark[e % cells] = True
             at[n] = e % cells
@@ -88,15 +88,13 @@ def _derived_entries(
 
 
 @njit(cache=True, nogil=True)
-def _folded_clauses(g_lits, g_action, prev_var, stay, p_ptr, h_idx, a_idx, r_ptr, n_act):
+def _folded_clauses(n_g, n_lits, prev_var, stay, p_ptr, h_idx, a_idx, r_ptr, n_act):
     """Clauses the step would take if every gate were emitted (:mod:`solver.encode`'s
-    clauses): the action choice, the gates' equivalences, each entry's stay and next-value
-    definitions, the derived entries' and the rewards' ORs."""
+    clauses): the action choice, the ``n_g`` gates' equivalences (one clause per literal,
+    ``n_lits`` of them, and one), each entry's stay and next-value definitions, the derived
+    entries' and the rewards' ORs."""
     total = 1 + n_act * (n_act - 1) // 2 if n_act else 0
-    for i in range(g_lits.shape[0]):
-        total += 1 + (g_action[i] >= 0)
-        for c in range(g_lits.shape[1]):
-            total += g_lits[i, c] >= 0
+    total += n_g + n_lits
     for i in range(stay.size):
         if stay[i] > 0 and stay[i] != prev_var[i]:  # a stay variable of its own
             total += (prev_var[i] > 0) + p_ptr[i + 1] - p_ptr[i] + 1
@@ -120,14 +118,6 @@ def advance(
     highest variable now in use and the step's clauses after folding."""
     for i in range(unknown.size):
         var_of[unknown[i]] = i
-    schema_of = keys // cells
-    cell_of = keys % cells
-    # certain: literals all definitely true (and no action choice); the rest get variables
-    certain, g_lits = split_certain(lits, var_of, schema_of, definite)
-    n_g = g_lits.shape[0]
-    g_schema = np.empty(n_g, dtype=np.int64)
-    g_cell = np.empty(n_g, dtype=np.int64)
-    c_reward = np.zeros(n_rewards, dtype=np.bool_)
     # candidates: the layer's unknowns and the heads of firings (a reward has no head entry)
     cand = np.empty(unknown.size + keys.size, dtype=np.int64)
     n_cand = 0
@@ -135,25 +125,51 @@ def advance(
         flags[e] |= _CANDIDATE
         cand[n_cand] = e
         n_cand += 1
-    k = 0
+    # a firing is certain when its literals are all definitely true and it names no action
+    # choice; the others are the step's groundings, their literals read as layer indices
+    width = lits.shape[1]
+    g_lits = np.empty((keys.size, width), dtype=var_of.dtype)
+    g_schema = np.empty(keys.size, dtype=np.int64)
+    g_cell = np.empty(keys.size, dtype=np.int64)
+    c_reward = np.zeros(n_rewards, dtype=np.bool_)
+    n_g = n_lits = 0  # the groundings, and their literals on unknown entries
     for i in range(keys.size):
-        s = schema_of[i]
-        if certain[i]:
+        s = keys[i] // cells
+        cell = keys[i] - s * cells
+        sure = definite[s]
+        row_unknown = 0
+        for c in range(width):
+            v = var_of[lits[i, c]]
+            g_lits[n_g, c] = v
+            row_unknown += v >= 0
+        sure &= row_unknown == 0
+        if sure:
             bits = _ACT_MUST | _ACT_MAY if kind[s] == ACTIVATE else _DEACT_MUST | _DEACT_MAY
         else:
-            g_schema[k], g_cell[k] = s, cell_of[i]
-            k += 1
+            g_schema[n_g], g_cell[n_g] = s, cell
+            n_g += 1
+            n_lits += row_unknown
             bits = _ACT_MAY if kind[s] == ACTIVATE else _DEACT_MAY
         if kind[s] == REWARD:
-            if certain[i]:
-                c_reward[head[s]] = True
+            c_reward[head[s]] |= sure
             continue
-        e = head[s] * cells + cell_of[i]
+        e = head[s] * cells + cell
         if flags[e] == 0:
             cand[n_cand] = e
             n_cand += 1
         flags[e] |= bits | _CANDIDATE
-    ordered = np.sort(cand[:n_cand])
+    g_lits, g_schema, g_cell = g_lits[:n_g], g_schema[:n_g], g_cell[:n_g]
+    # the layer's unknowns are sorted: only the new candidates need sorting
+    extra = np.sort(cand[unknown.size : n_cand])
+    ordered = np.empty(n_cand, dtype=np.int64)
+    i = j = 0
+    for k in range(n_cand):
+        if j >= extra.size or (i < unknown.size and unknown[i] < extra[j]):
+            ordered[k] = unknown[i]
+            i += 1
+        else:
+            ordered[k] = extra[j]
+            j += 1
     n_derived_now = 0
     for e in ordered:
         n_derived_now += is_derived[e // cells]
@@ -172,6 +188,8 @@ def advance(
     was_may = np.empty(n_plain, dtype=np.bool_)
     now_must = np.empty(n_plain, dtype=np.bool_)
     now_may = np.empty(n_plain, dtype=np.bool_)
+    moved = np.empty(n_plain, dtype=np.int64)
+    n_moved = 0
     for i in range(n_plain):
         e, f = plain[i], flags[plain[i]]
         was_must[i] = flat_must[e]
@@ -179,21 +197,23 @@ def advance(
         now_must[i] = (was_must[i] and not f & _DEACT_MAY) or f & _ACT_MUST != 0
         now_may[i] = (was_may[i] and not f & _DEACT_MUST) or f & _ACT_MAY != 0
         flat_must[e], flat_may[e] = now_must[i], now_may[i]
+        if now_must[i] != was_must[i] or now_may[i] != was_may[i]:
+            moved[n_moved] = e
+            n_moved += 1
+    moved = moved[:n_moved]
     candidates = plain
     for d in range(d_attr.size):
         entries, old_must, old_may, must, may = _derived_entries(
-            plain, derived_now, mismatched, flat_must, flat_may, var_of, cells, d, d_attr,
+            moved, derived_now, mismatched, flat_must, flat_may, var_of, cells, d, d_attr,
             d_negated, d_ptr, d_members, d_mask, cell_mark,
         )  # fmt: skip
-        candidates = np.concatenate((candidates, entries))
-        was_must = np.concatenate((was_must, old_must))
-        was_may = np.concatenate((was_may, old_may))
-        now_must = np.concatenate((now_must, must))
-        now_may = np.concatenate((now_may, may))
-    if d_attr.size:
-        order = np.argsort(candidates, kind="mergesort")
-        candidates, was_must, was_may = candidates[order], was_must[order], was_may[order]
-        now_must, now_may = now_must[order], now_may[order]
+        # one attribute's entries: a block of the sorted candidates
+        at = np.searchsorted(candidates, d_attr[d] * cells)
+        candidates = np.concatenate((candidates[:at], entries, candidates[at:]))
+        was_must = np.concatenate((was_must[:at], old_must, was_must[at:]))
+        was_may = np.concatenate((was_may[:at], old_may, was_may[at:]))
+        now_must = np.concatenate((now_must[:at], must, now_must[at:]))
+        now_may = np.concatenate((now_may[:at], may, now_may[at:]))
     n_c = candidates.size
     new_must_count = must_count.copy()
     n_next = n_changed = 0
@@ -203,6 +223,8 @@ def advance(
         n_changed += now_may[i] != was_may[i]
     # the next layer's unknown entries and their previous values
     next_unknown = np.empty(n_next, dtype=np.int64)
+    next_attr = np.empty(n_next, dtype=np.int64)
+    next_cell = np.empty(n_next, dtype=np.int64)
     prev = np.empty(n_next, dtype=np.int64)
     prev_true = np.empty(n_next, dtype=np.bool_)
     changed = np.empty(n_changed, dtype=np.int64)
@@ -213,8 +235,9 @@ def advance(
             changed[m] = e
             m += 1
         if now_may[i] and not now_must[i]:
-            derived = is_derived[e // cells]
-            next_unknown[j] = e
+            attr = e // cells
+            derived = is_derived[attr]
+            next_unknown[j], next_attr[j], next_cell[j] = e, attr, e - attr * cells
             prev[j] = -1 if derived else var_of[e]
             prev_true[j] = was_must[i] and not derived
             next_of[e] = j
@@ -230,6 +253,7 @@ def advance(
     for i in range(n_g):
         s = g_schema[i]
         g_action[i] = action[s]
+        n_lits += action[s] >= 0
         if kind[s] == ACTIVATE:
             h_target[i] = next_of[head[s] * cells + g_cell[i]]
         elif kind[s] == DEACTIVATE:
@@ -256,21 +280,20 @@ def advance(
     for d in range(d_attr.size):
         any_owner = False
         for i in range(n_next):
-            if next_unknown[i] // cells == d_attr[d]:
-                cell_slot[next_unknown[i] % cells] = i
+            if next_attr[i] == d_attr[d]:
+                cell_slot[next_cell[i]] = i
                 any_owner = True
         if not any_owner:
             continue
         member_owner[:] = -1
         count = 0
         for i in range(n_next):
-            e = next_unknown[i]
-            if d_mask[d, e // cells]:
-                member_owner[i] = cell_slot[e % cells]
+            if d_mask[d, next_attr[i]]:
+                member_owner[i] = cell_slot[next_cell[i]]
                 count += member_owner[i] >= 0
         for i in range(n_next):
-            if next_unknown[i] // cells == d_attr[d]:
-                cell_slot[next_unknown[i] % cells] = -1
+            if next_attr[i] == d_attr[d]:
+                cell_slot[next_cell[i]] = -1
         grown_owner = np.empty(n_pairs + count, dtype=np.int64)
         grown_member = np.empty(n_pairs + count, dtype=np.int64)
         grown_owner[:n_pairs] = pair_owner
@@ -300,7 +323,7 @@ def advance(
     for i in range(n_next):
         if prev[i] >= 0:
             prev_var[i] = unknown_var[prev[i]]
-    folded = _folded_clauses(g_lits, g_action, prev_var, stay, p_ptr, h_idx, a_idx, r_ptr, n_act)
+    folded = _folded_clauses(n_g, n_lits, prev_var, stay, p_ptr, h_idx, a_idx, r_ptr, n_act)
     for i in range(n_cand):
         flags[cand[i]] = 0
     for e in unknown:

@@ -13,7 +13,7 @@ from schemalang.solver.plan import Planner, Status
 from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SatSolver
-from schemalang.solver.unroll import Firings, Unrolled
+from schemalang.solver.unroll import Firings, Unrolled, prev_vars
 from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
@@ -176,6 +176,48 @@ def test_each_layer_counts_the_entries_true_whatever_the_actions(case):
         unrolled.extend(t)
         must = unrolled._must[:-2].reshape(len(network.attributes), -1)
         assert unrolled.layers[t].must_count.tolist() == must.sum(axis=1).tolist()
+
+
+def folded_clauses_recounted(unrolled, n_actions):
+    """The clauses after folding, counted from the steps' arrays (what the kernel sums)."""
+    total = 0
+    for t, step in enumerate(unrolled.steps):
+        total += 1 + n_actions * (n_actions - 1) // 2 if n_actions else 0
+        total += int((step.g_lits >= 0).sum()) + int((step.g_action >= 0).sum())
+        total += step.g_var.size
+        prev_var = prev_vars(step, unrolled.layers[t].var)
+        own = (step.stay > 0) & (step.stay != prev_var)
+        n_p = np.diff(step.p_ptr)
+        total += int((own & (prev_var > 0)).sum()) + int(n_p[own].sum()) + int(own.sum())
+        total += step.h_idx.size + int((step.stay > 0).sum()) + step.stay.size
+        total += step.a_idx.size
+        total += sum(g.size + 1 for g in step.reward_groundings if g.size)
+    return total
+
+
+@SETTINGS
+@given(problems(), problems())
+def test_unrollings_stepped_in_turn_equal_unrollings_stepped_alone(case, other):
+    """Unrollings in one thread share the step kernel's work arrays: stepping two in turn
+    gives what each gives alone, and the clause count after folding is the steps' own."""
+    network = compile_program(case[0])
+    other_network = compile_program(other[0])
+    other_state = np.zeros_like(case[1])  # the same size, so the scratch is shared
+    other_state[: min(3, other[1].shape[0])] = True
+    alone = Unrolled(network, case[1], case[2])
+    alone.extend(case[2])
+    mixed, second = Unrolled(network, case[1], case[2]), Unrolled(other_network, other_state, 5)
+    for t in range(1, case[2] + 1):
+        second.extend(t)
+        mixed.extend(t)
+    for a, b in zip(alone.steps, mixed.steps, strict=True):
+        assert np.array_equal(a.g_lits, b.g_lits) and np.array_equal(a.stay, b.stay)
+        assert np.array_equal(a.p_idx, b.p_idx) and np.array_equal(a.a_idx, b.a_idx)
+    assert [x.unknown.tolist() for x in alone.layers] == [x.unknown.tolist() for x in mixed.layers]
+    assert mixed.folded_clauses == folded_clauses_recounted(mixed, len(network.actions))
+    var_of, flags, next_of, cell_mark, cell_slot = mixed._scratch.arrays
+    assert (var_of == -1).all() and not flags.any() and (next_of == -1).all()
+    assert not cell_mark.any() and (cell_slot == -1).all()
 
 
 @SETTINGS
