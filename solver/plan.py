@@ -30,7 +30,7 @@ import numpy as np
 from pysat.card import ITotalizer
 from schemalang.solver.encode import Encoder
 from schemalang.solver.rollout import rollout, vanishing_attributes
-from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver
+from schemalang.solver.sat import DEFAULT_SOLVER, SatSolver, paused_collector
 from schemalang.solver.unroll import MAX_GROUNDINGS, Firings, Unrolled
 from schemalang.solver.work import SECONDS_PER_PROPAGATION, WorkBudget, nominal_seconds
 
@@ -241,7 +241,8 @@ class Problem:
     def _timed_encode(self, fn, *args):
         start = time.perf_counter()
         try:
-            return fn(*args)
+            with paused_collector():
+                return fn(*args)
         finally:
             self.stats.encode_time += time.perf_counter() - start
 

@@ -11,7 +11,8 @@ import gc
 import threading
 import time
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from itertools import repeat
 
 import pysolvers  # python-sat's compiled backends
@@ -36,6 +37,21 @@ _DIRECT_ADD = {"glucose4": ("glucose", pysolvers.glucose41_add_cl)}
 
 SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
 SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
+
+
+@contextmanager
+def paused_collector() -> Iterator[None]:
+    """Python's cyclic garbage collector off for a block that builds clauses as lists: the
+    hundreds of thousands of small lists of a large encoding trigger collection after
+    collection, each walking every live object (half the encoding time of a 0.5M-clause
+    decision), and lists of ints cannot form cycles."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def solver_names() -> list[str]:
@@ -80,9 +96,7 @@ class SatSolver:
 
     def add(self, clauses: Iterable[list[int]]) -> None:
         """Add clauses in bulk (the collector is paused: it dominates large builds)."""
-        enabled = gc.isenabled()
-        gc.disable()
-        try:
+        with paused_collector():
             backend = self._solver.solver
             if self.family in _DIRECT_ADD:
                 attribute, add = _DIRECT_ADD[self.family]
@@ -97,9 +111,6 @@ class SatSolver:
                 add(clause)
                 n += 1
             self.n_clauses += n
-        finally:
-            if enabled:
-                gc.enable()
 
     def solve(
         self,
