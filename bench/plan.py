@@ -2,14 +2,16 @@
 
     python bench/plan.py --model MODEL.schema [--variants standard,mini] [--horizons 25,50,100,200]
                          [--scenes 10] [--solver g4] [--compare-solvers g4,cd195,m22]
-                         [--vanishing ball]
+                         [--vanishing ball] [--repeat 3] [--budget 1]
 
 Each scene is a state of the deterministic variation after a random number of track-policy
 frames. A decision is the paper's procedure (`Problem.decide`): ground + forward pass, encode the
 cone of the queried rewards, solve. Clause counts: the full grounding with nothing folded, what is
 left after the forward pass, what was actually emitted (the cone of influence), over the steps the
 queries made the forward pass build ("steps unrolled": a reward found at step k needs k of them);
-"T answered" is less than T where the grounding budget cut the unrolling. Targets (issue:
+"T answered" is less than T where the grounding budget cut the unrolling. With --repeat N each
+decision is made N times and timed by its fastest run (this machine's speed drifts 1.5-2x
+within an hour; the first decision also loads the compiled kernels). Targets (issue:
 planning): decision p50 <= 50 ms and p99 <= 1 s at the agent's horizon on Standard, <= 2 GB.
 """
 
@@ -21,6 +23,7 @@ import time
 
 import numpy as np
 from schemalang.solver.plan import Planner
+from schemalang.solver.work import WorkBudget
 
 import schemalang
 from schemalang.agent.collect import vocabulary_of
@@ -36,13 +39,25 @@ def scenes(variant: str, n: int, seed: int) -> list[np.ndarray]:
     return [observe_env(variant, seed + i, int(rng.integers(1, 80)))[1] for i in range(n)]
 
 
-def measure(network, states, horizon: int, solver: str, vanishing: tuple[str, ...] = ()) -> dict:
+def measure(
+    network,
+    states,
+    horizon: int,
+    solver: str,
+    vanishing: tuple[str, ...] = (),
+    repeat: int = 1,
+    budget: float | None = None,
+) -> dict:
     planner = Planner(network, horizon=horizon, solver=solver, vanishing=vanishing)
     rows = []
     for state in states:
-        start = time.perf_counter()
-        result = planner.decide(state)
-        total = time.perf_counter() - start
+        total = float("inf")
+        for _ in range(
+            repeat
+        ):  # the same decision each time: its best time, the machine's noise aside
+            start = time.perf_counter()
+            result = planner.decide(state, timeout=None if budget is None else WorkBudget(budget))
+            total = min(total, time.perf_counter() - start)
         rows.append((result, total))
     stats = [r.stats for r, _ in rows]
     return {
@@ -69,6 +84,15 @@ def main() -> None:
     parser.add_argument("--solver", default="g4")
     parser.add_argument("--compare-solvers", default="", help="e.g. g4,cd195,m22")
     parser.add_argument(
+        "--budget",
+        type=float,
+        default=None,
+        help="a work budget per decision in nominal seconds, as the agent gives (its default: 1)",
+    )
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="decide each scene N times; time: the fastest"
+    )
+    parser.add_argument(
         "--vanishing",
         default="",
         help="attributes whose vanishing unrewarded is minimised second, e.g. ball (the agent's)",
@@ -88,7 +112,7 @@ def main() -> None:
         network = schemalang.compile_program(program, vocabulary_of(variant))
         states = scenes(variant, args.scenes, args.seed)
         for horizon in horizons:
-            m = measure(network, states, horizon, args.solver, vanishing)
+            m = measure(network, states, horizon, args.solver, vanishing, args.repeat, args.budget)
             print(
                 f"| {variant} | {horizon} | {m['answered']:.0f} | {m['unrolled']:.0f} "
                 f"| {m['naive']:.3g} "

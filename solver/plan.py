@@ -632,6 +632,10 @@ class Problem:
         return count, held, answer is not None
 
     SLACK = (8, 4)  # idle steps tried before a penalty decided at its own step, most first
+    # the most work one slack attempt may take (~0.12 nominal s): slack is a preference, and
+    # the rare attempt that needs more (8M propagations, half a second, in one of 90 scenes)
+    # is not worth a decision's time
+    SLACK_PROPAGATIONS = 3_000_000
 
     def _with_slack(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> None:
         """Prefer a plan that is done early, so that it survives a world that slips now and
@@ -655,9 +659,22 @@ class Problem:
         else:
             starts = [self._earliest_idle_start(avoided, idle, t, deadline)]
         for first in dict.fromkeys(starts):  # distinct, in order
-            if self.sat.solve([*avoided, *idle[first:]], **deadline.solver_limits()):
+            if self.sat.solve([*avoided, *idle[first:]], **self._slack_limits(deadline)):
                 return
-        self.sat.solve(avoided, **deadline.solver_limits())  # back to a plan without slack
+        # back to a plan without slack: found before, so not left to a budget that the slack
+        # attempts may have spent (that would lose the avoided penalty)
+        self.sat.solve(avoided, None)
+
+    def _slack_limits(self, deadline: _Deadline) -> dict:
+        """The limits of one solver call made for slack: what is left of the decision's
+        budget, and at most SLACK_PROPAGATIONS."""
+        limits = deadline.solver_limits()
+        if "propagations" in limits:
+            return {"propagations": min(limits["propagations"], self.SLACK_PROPAGATIONS)}
+        budget = limits["budget"]
+        if budget is not None and budget < self.SLACK_PROPAGATIONS * SECONDS_PER_PROPAGATION:
+            return limits  # the time left binds first
+        return {"propagations": self.SLACK_PROPAGATIONS}
 
     def _decisive_step(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> int:
         """The fewest first actions of the plan in hand after which no continuation takes the
@@ -671,7 +688,7 @@ class Problem:
         while settled - open_ > 1:
             q = (settled + open_) // 2
             prefix = [v for lits in chosen[:q] for v in lits]
-            answer = self.sat.solve([*kept, *prefix, penalty], **deadline.solver_limits())
+            answer = self.sat.solve([*kept, *prefix, penalty], **self._slack_limits(deadline))
             if answer is None:
                 return t  # out of time: take the penalty's own step
             settled, open_ = (q, open_) if not answer else (settled, q)
@@ -685,7 +702,7 @@ class Problem:
         feasible, infeasible = t, -1
         while feasible - infeasible > 1:
             first = (feasible + infeasible) // 2
-            answer = self.sat.solve([*avoided, *idle[first:]], **deadline.solver_limits())
+            answer = self.sat.solve([*avoided, *idle[first:]], **self._slack_limits(deadline))
             if answer is None:
                 break
             feasible, infeasible = (first, infeasible) if answer else (feasible, first)
