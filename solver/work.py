@@ -8,8 +8,9 @@ gets the same answer on any machine, loaded or not. The costs were fitted on the
 machine (2 cores, 2026-12-15) by ``python bench/work_costs.py --model MODEL``, over 40 decisions
 at horizon 40 on Standard, OffsetPaddle and MiddleWall scenes: there a nominal second is close
 to a second (solve r² 0.99, encode 0.99, unroll 0.84, within 0.76–2.9× per decision).
-The compiled firing kernels (2026-12-17) made unrolling about 1.5× faster than these costs say;
-they are kept as fitted, so that a seed plays the game it played before (a refit changes games).
+The compiled firing kernels (2026-12-17) made unrolling about 1.5× faster than these costs say,
+and the compiled forward-pass step (later that day) about 3× in all; the costs are kept as
+fitted, so that a seed plays the game it played before (a refit changes games).
 """
 
 from __future__ import annotations
