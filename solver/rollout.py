@@ -7,10 +7,10 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 
 import numpy as np
-from schemalang.solver.sorted_values import unique
-from schemalang.solver.unroll import Firings, extended_flat
+from schemalang.solver.step_kernel import rollout_step
+from schemalang.solver.unroll import Firings, StepScratch, derived_arrays, extended_flat
 
-from schemalang.network import ACTIVATE, DEACTIVATE, REWARD, Network
+from schemalang.network import Network
 
 
 class FiringsTracker:
@@ -109,39 +109,20 @@ def rollout(
     n_cells = shape[1] * shape[2]
     flat = extended_flat(state)
     firings = firings if firings is not None else Firings(network, state)
-    kind, head = network.head_kind, network.head_index
     states, rewards = Trajectory(state), []
     mismatched = network.derived_mismatches(flat, n_cells)
     watched = np.zeros(len(network.attributes), dtype=bool)
     watched[list(vanishing)] = True
     present = int(state[watched].sum())
+    _, flags, _, cell_mark, _ = StepScratch.for_thread(flat.size - 2, n_cells).arrays
+    derived = derived_arrays(network)
     for action in actions:
-        a = network.action_id(action)
-        schema, cell = np.divmod(firings.keys, n_cells)
-        allowed = network.action[schema]
-        live = (allowed == -1) | (allowed == a)
-        schema, cell = schema[live], cell[live]
-        entry = head[schema] * n_cells + cell
-        k = kind[schema]
-        off, on = entry[k == DEACTIVATE], entry[k == ACTIVATE]
-        touched = unique(np.concatenate((off, on)))
-        before = flat[touched]
-        flat[off] = False
-        flat[on] = True  # after the deactivations: an activation wins, as in predict
-        changed = touched[flat[touched] != before]
-        derived = []
-        for d in network.derived:  # no member is derived: the order does not matter
-            member = d.member_mask[changed // n_cells]
-            cells = unique(np.concatenate((changed[member] % n_cells, mismatched)))
-            entries = d.attribute * n_cells + cells
-            value = d.at(flat, cells, n_cells)
-            derived.append(entries[flat[entries] != value])
-            flat[entries] = value
-        if derived:
-            changed = unique(np.concatenate((changed, *derived)))
-        mismatched = mismatched[:0]
-        reward = np.zeros(len(network.rewards), dtype=bool)
-        reward[head[schema[k == REWARD]]] = True
+        changed, reward = rollout_step(
+            firings.keys, network.action_id(action), network.action, network.head_kind,
+            network.head_index, len(network.rewards), flat, *derived, mismatched, flags,
+            cell_mark, n_cells,
+        )  # fmt: skip
+        mismatched = mismatched[:0]  # the first step set every cell right
         if vanishing:
             mine = changed[watched[changed // n_cells]]
             was_present, present = present, present + 2 * int(flat[mine].sum()) - mine.size

@@ -1,10 +1,12 @@
-"""One step of the forward pass as one compiled loop (numba), for :class:`solver.unroll.Unrolled`.
+"""One step of the forward pass, and one of a rollout, as compiled loops (numba).
 
 A step of a Breakout scene looks at ~500 firings and changes a few dozen entries; written as
 numpy it was ~100 calls on small arrays, ~3 ms a step, most of it call overhead. This kernel
 does the same work in one pass over the firings and the candidate entries (its outputs are
 :class:`solver.unroll.Step`'s arrays, with the same variable numbering), using scratch arrays
-that it leaves as it found them.
+that it leaves as it found them. A rollout step (:func:`solver.rollout.rollout`, a known
+action on a known state: aiming makes ~35 rollouts a decision) is the same bookkeeping without
+the unknowns.
 """
 
 from __future__ import annotations
@@ -333,3 +335,74 @@ def advance(
         h_idx, a_ptr, a_idx, reward_var, r_ptr, r_idx, next_unknown, x_var, new_must_count,
         changed, top, folded,
     )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def rollout_step(
+    keys, action, allowed, kind, head, n_rewards, flat, d_attr, d_negated, d_ptr, d_members,
+    d_mask, mismatched, flags, cell_mark, cells,
+):  # fmt: skip
+    """The firings ``keys`` of the state ``flat`` under ``action`` applied to it in place, as
+    ``Network.predict`` does: the entries that changed (sorted; derived ones included) and
+    the rewards given. An activation wins over a deactivation of the same entry."""
+    reward = np.zeros(n_rewards, dtype=np.bool_)
+    touched = np.empty(keys.size, dtype=np.int64)
+    n = 0
+    for key in keys:
+        s = key // cells
+        if allowed[s] != -1 and allowed[s] != action:
+            continue
+        if kind[s] == REWARD:
+            reward[head[s]] = True
+            continue
+        e = head[s] * cells + key - s * cells
+        if flags[e] == 0:
+            touched[n] = e
+            n += 1
+        flags[e] |= _ACT_MAY if kind[s] == ACTIVATE else _DEACT_MAY
+    touched = np.sort(touched[:n])
+    changed = np.empty(n, dtype=np.int64)
+    m = 0
+    for e in touched:
+        value = flags[e] & _ACT_MAY != 0 or (flat[e] and not flags[e] & _DEACT_MAY)
+        flags[e] = 0
+        if value != flat[e]:
+            flat[e] = value
+            changed[m] = e
+            m += 1
+    changed = base = changed[:m]
+    # derived attributes where a member changed (no member is derived: any order will do)
+    for d in range(d_attr.size):
+        at = np.empty(base.size + mismatched.size, dtype=np.int64)
+        k = 0
+        for e in base:
+            if d_mask[d, e // cells] and not cell_mark[e % cells]:
+                cell_mark[e % cells] = True
+                at[k] = e % cells
+                k += 1
+        for c in mismatched:
+            if not cell_mark[c]:
+                cell_mark[c] = True
+                at[k] = c
+                k += 1
+        moved = np.empty(k, dtype=np.int64)
+        j = 0
+        for i in range(k):
+            c = at[i]
+            cell_mark[c] = False
+            held = False
+            for q in range(d_ptr[d], d_ptr[d + 1]):
+                if flat[d_members[q] * cells + c]:
+                    held = True
+                    break
+            entry = d_attr[d] * cells + c
+            if flat[entry] != (held != d_negated[d]):  # its value: held, negated for an absence
+                moved[j] = entry
+                j += 1
+        for i in range(j):
+            flat[moved[i]] = not flat[moved[i]]
+        if j:
+            changed = np.concatenate((changed, moved[:j]))
+    if changed.size > base.size:
+        changed = np.sort(changed)
+    return changed, reward

@@ -15,6 +15,7 @@ groundings, then the next layer's unknown entries, their "stay" variables and th
 from __future__ import annotations
 
 import copy
+import functools
 import threading
 import time
 from collections.abc import Callable
@@ -258,7 +259,7 @@ class Unrolled:
         self.top = 0  # the highest variable id in use
         self._mismatched = network.derived_mismatches(self._must, cells)  # set right in step 1
         self._scratch = StepScratch.for_thread(n_attr * cells, cells)
-        self._derived = _derived_arrays(network)
+        self._derived = derived_arrays(network)
         self._kept = 0
         self._naive_per_step = _naive_clauses_per_step(network, cells)
 
@@ -343,7 +344,8 @@ class Unrolled:
         self.layers.append(Layer(next_unknown, x_var, must_count))
 
 
-def _derived_arrays(network: Network) -> tuple[np.ndarray, ...]:
+@functools.lru_cache(maxsize=8)
+def derived_arrays(network: Network) -> tuple[np.ndarray, ...]:
     """The network's derived attributes as arrays for :func:`advance`: attribute, whether an
     absence, members (CSR) and a member mask per derived attribute."""
     derived = network.derived
