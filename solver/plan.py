@@ -144,6 +144,22 @@ class _Deadline:
         return {"budget": left}
 
 
+class _ClauseSink:
+    """Where a problem's clauses go: its solver, and a record when DIMACS export is wanted.
+    Its own object, not a method of the problem: the encoder holding a bound method made
+    every problem a reference cycle, freed only by the garbage collector's full passes (a
+    finished decision's unrolling, tens of MB, then lingered)."""
+
+    def __init__(self, sat: SatSolver):
+        self.sat = sat
+        self.record: list[list[int]] | None = None
+
+    def __call__(self, clauses: list[list[int]]) -> None:
+        if self.record is not None:
+            self.record.extend(clauses)
+        self.sat.add(clauses)
+
+
 class Problem:
     """One observed state unrolled for a horizon, with its own incremental solver."""
 
@@ -175,7 +191,7 @@ class Problem:
         self.stats = Stats(requested_horizon=horizon, solver=solver)
         self._setup_time = time.perf_counter() - start
         self.sat = SatSolver(solver)
-        self._record: list[list[int]] | None = None
+        self._sink = _ClauseSink(self.sat)
         self.encoder = Encoder(self.unrolled, self._sink)
         values = network.reward_values
         self.positive = np.flatnonzero(values > 0)
@@ -222,15 +238,10 @@ class Problem:
     def _deadline(self, timeout: Budget) -> _Deadline:
         return _Deadline(timeout, self.work_done)
 
-    def _sink(self, clauses: list[list[int]]) -> None:
-        if self._record is not None:
-            self._record.extend(clauses)
-        self.sat.add(clauses)
-
     def record_clauses(self) -> None:
         """Keep a copy of every clause from now on (for DIMACS export); call before querying."""
-        if self._record is None:
-            self._record = []
+        if self._sink.record is None:
+            self._sink.record = []
 
     def _new_var(self) -> int:
         return self.encoder.vars.fresh()
@@ -750,12 +761,12 @@ class Problem:
         Satisfiable exactly when :meth:`earliest` finds a reward at or before that step.
         """
         h = self._reach(self.horizon if horizon is None else horizon)
-        if self._record is None:
+        if self._sink.record is None:
             raise RuntimeError("call record_clauses() before the first query to export DIMACS")
         if self.earliest_possible() is None or self.earliest_possible() > h:
-            clauses = [*self._record, [1], [-1]]  # the forward pass proved it impossible
+            clauses = [*self._sink.record, [1], [-1]]  # the forward pass proved it impossible
         else:
-            clauses = [*self._record, [self.goal(h)]]
+            clauses = [*self._sink.record, [self.goal(h)]]
         lines = [f"p cnf {max(self.encoder.vars.top, 1)} {len(clauses)}"]
         lines += [" ".join(map(str, c)) + " 0" for c in clauses]
         return "\n".join(lines) + "\n"

@@ -1,7 +1,9 @@
 """The SAT planner against brute force: every action sequence rolled out with ``predict``."""
 
+import gc
 import itertools
 import time
+import weakref
 
 import numpy as np
 import pytest
@@ -381,6 +383,27 @@ def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_clean
     result = Planner(network, horizon=2).decide(state)
     assert result.status is Status.UNREACHABLE
     assert len(result.actions) == 2 and result.penalties == () and result.unavoidable == ()
+
+
+def test_a_finished_problem_is_freed_without_the_garbage_collector():
+    """A decision's unrolling (tens of MB on a game frame) goes when its problem does, not
+    at the collector's next full pass: nothing in a problem points back at it."""
+    program = parse(DECLS + "schema go: a@(-1,0) & right -> a\nschema hit: a & b -> reward r\n")
+    state = np.zeros((3, 1, 6), dtype=bool)
+    state[0, 0, 0] = state[1, 0, 4] = True
+    planner = Planner(compile_program(program), horizon=6)
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        with planner.problem(state) as problem:
+            problem.record_clauses()
+            assert problem.decide().step == 5
+            freed = weakref.ref(problem), weakref.ref(problem.unrolled)
+        del problem
+        assert all(ref() is None for ref in freed)
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def test_a_tiny_budget_times_out_promptly():
