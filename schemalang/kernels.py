@@ -124,12 +124,17 @@ def update_firings(
     lit_drow,
     lit_dcol,
     beyond,
+    true_count,
 ):
     """The sorted keys and literal rows after the ``changed`` entries took their values in
     ``flat``: firings with a literal on an entry that turned false are dropped; groundings
     with a literal on one that turned true (found through the attribute's literal
     occurrences) whose whole body now holds are merged in. ``scratch`` (all false, as long
-    as ``flat``) is left as it was found."""
+    as ``flat``) is left as it was found. ``true_count`` (per attribute, its true entries
+    before the change) comes back updated, as a new array."""
+    true_count = true_count.copy()
+    for e in changed:
+        true_count[e // cells] += 1 if flat[e] else -1
     # the firings that stay: none of their literals turned false
     stays = _staying(
         changed,
@@ -159,17 +164,11 @@ def update_firings(
             b = test_attr[s, j]
             if b >= n_attr:
                 break  # padding sorts last
-            entry = _literal_entry(
-                b,
-                row + test_drow[s, j],
-                col + test_dcol[s, j],
-                n_attr,
-                cells,
-                width,
-                height,
-                beyond,
-            )
-            if not flat[entry]:
+            r, c = row + test_drow[s, j], col + test_dcol[s, j]
+            if true_count[b] == 0 and 0 <= r < height and 0 <= c < width:
+                holds = False  # nowhere true: no need to read the state (~40% of candidates)
+                break
+            if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
                 holds = False
                 break
         if holds:
@@ -209,7 +208,7 @@ def update_firings(
                 )
             n += 1
             j += 1
-    return out_keys[:n], out_lits[:n]
+    return out_keys[:n], out_lits[:n], true_count
 
 
 @njit(cache=True, nogil=True)

@@ -107,7 +107,8 @@ class Firings:
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
         # so that most candidates are rejected on the first column
-        counts = np.append(np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr), 0)
+        self.true_count = np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr)
+        counts = np.append(self.true_count, 0)
         rarity = np.where(
             network.lit_attr < n_attr, counts[network.lit_attr], np.iinfo(np.int64).max
         )
@@ -149,7 +150,7 @@ class Firings:
         if not changed.size:
             return
         net = self.network
-        self.keys, self.lits = update_firings(
+        self.keys, self.lits, self.true_count = update_firings(
             changed.astype(np.int64, copy=False),
             flat,
             self.keys,
@@ -170,6 +171,7 @@ class Firings:
             net.lit_drow,
             net.lit_dcol,
             self.beyond,
+            self.true_count,
         )
 
 
