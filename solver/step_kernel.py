@@ -57,34 +57,39 @@ def _derived_entries(
             cell_mark[e % cells] = True
             at[n] = e % cells
             n += 1
-    for e in derived_now:
-        if e // cells == attr and not cell_mark[e % cells]:
-            cell_mark[e % cells] = True
-            at[n] = e % cells
-            n += 1
     for c in mismatched:
         if not cell_mark[c]:
             cell_mark[c] = True
             at[n] = c
             n += 1
-    at = np.sort(at[:n])
-    entries = attr * cells + at
-    old_must = np.empty(n, dtype=np.bool_)
-    old_may = np.empty(n, dtype=np.bool_)
+    n_computed = n  # the rest: unknown entries whose members did not move keep their values
+    for e in derived_now:
+        if e // cells == attr and not cell_mark[e % cells]:
+            cell_mark[e % cells] = True
+            at[n] = e % cells
+            n += 1
     must = np.zeros(n, dtype=np.bool_)
     may = np.zeros(n, dtype=np.bool_)
-    for i in range(n):
-        cell_mark[at[i]] = False
+    for i in range(n_computed):
         for k in range(d_ptr[d], d_ptr[d + 1]):
             m = d_members[k] * cells + at[i]
             must[i] |= flat_must[m]
             may[i] |= flat_may[m]
     if d_negated[d]:
-        must, may = ~may, ~must
+        must[:n_computed], may[:n_computed] = ~may[:n_computed], ~must[:n_computed]
+    order = np.argsort(at[:n])
+    at = at[order]
+    must, may = must[order], may[order]
+    entries = attr * cells + at
+    old_must = np.empty(n, dtype=np.bool_)
+    old_may = np.empty(n, dtype=np.bool_)
     for i in range(n):
         e = entries[i]
+        cell_mark[at[i]] = False
         old_must[i] = flat_must[e]
         old_may[i] = old_must[i] or var_of[e] >= 0
+        if order[i] >= n_computed:
+            must[i], may[i] = flat_must[e], flat_may[e]
         flat_must[e], flat_may[e] = must[i], may[i]
     return entries, old_must, old_may, must, may
 
