@@ -98,6 +98,8 @@ def main() -> None:
         help="attributes whose vanishing unrewarded is minimised second, e.g. ball (the agent's)",
     )
     args = parser.parse_args()
+    if args.repeat < 1 or (args.budget is not None and args.budget < 0):
+        parser.error("--repeat must be at least 1 and --budget not negative")
     program = schemalang.load(args.model)
     print(f"model {args.model}: {len(program.schemas)} schemas; solver {args.solver}")
     header = (
