@@ -176,9 +176,10 @@ class Firings:
 
 
 class StepScratch:
-    """The per-entry work arrays of :func:`advance`, which leaves them as it found them (-1 or
-    false): unrollings in one thread share one set, since allocating them (~20 MB for a
-    Standard frame) cost more than a cheap decision's whole forward pass."""
+    """The per-entry work arrays of the compiled steps (:func:`advance`, and ``rollout_step``
+    for rollouts), which leave them as they found them (-1 or false): unrollings and rollouts
+    in one thread share one set, since allocating them (~20 MB for a Standard frame) cost
+    more than a cheap decision's whole forward pass."""
 
     _local = threading.local()
 
