@@ -40,6 +40,26 @@ def _group_by(keys, n):
 
 
 @njit(cache=True, nogil=True)
+def _cells_to_update(entries, mismatched, d, d_mask, cells, cell_mark, room):
+    """The distinct cells of the ``entries`` on a member of derived attribute ``d``, then the
+    ``mismatched`` cells not among them, marked in ``cell_mark`` (the caller clears it): an
+    array with ``room`` free slots at the end, and how many are filled."""
+    at = np.empty(entries.size + mismatched.size + room, dtype=np.int64)
+    n = 0
+    for e in entries:
+        if d_mask[d, e // cells] and not cell_mark[e % cells]:
+            cell_mark[e % cells] = True
+            at[n] = e % cells
+            n += 1
+    for c in mismatched:
+        if not cell_mark[c]:
+            cell_mark[c] = True
+            at[n] = c
+            n += 1
+    return at, n
+
+
+@njit(cache=True, nogil=True)
 def _derived_entries(
     moved, derived_now, mismatched, flat_must, flat_may, var_of, cells, d, d_attr, d_negated,
     d_ptr, d_members, d_mask, cell_mark,
@@ -50,18 +70,7 @@ def _derived_entries(
     true where a member must, may be where one may; an absence must be true where no member
     may be, may be where none must."""
     attr = d_attr[d]
-    at = np.empty(moved.size + derived_now.size + mismatched.size, dtype=np.int64)
-    n = 0
-    for e in moved:
-        if d_mask[d, e // cells] and not cell_mark[e % cells]:
-            cell_mark[e % cells] = True
-            at[n] = e % cells
-            n += 1
-    for c in mismatched:
-        if not cell_mark[c]:
-            cell_mark[c] = True
-            at[n] = c
-            n += 1
+    at, n = _cells_to_update(moved, mismatched, d, d_mask, cells, cell_mark, derived_now.size)
     n_computed = n  # the rest: unknown entries whose members did not move keep their values
     for e in derived_now:
         if e // cells == attr and not cell_mark[e % cells]:
@@ -378,18 +387,7 @@ def rollout_step(
     changed = base = changed[:m]
     # derived attributes where a member changed (no member is derived: any order will do)
     for d in range(d_attr.size):
-        at = np.empty(base.size + mismatched.size, dtype=np.int64)
-        k = 0
-        for e in base:
-            if d_mask[d, e // cells] and not cell_mark[e % cells]:
-                cell_mark[e % cells] = True
-                at[k] = e % cells
-                k += 1
-        for c in mismatched:
-            if not cell_mark[c]:
-                cell_mark[c] = True
-                at[k] = c
-                k += 1
+        at, k = _cells_to_update(base, mismatched, d, d_mask, cells, cell_mark, 0)
         moved = np.empty(k, dtype=np.int64)
         j = 0
         for i in range(k):
