@@ -11,10 +11,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
-from schemalang.solver.plan import Planner, Status
+from schemalang.solver.plan import Planner, Problem, Status
 from schemalang.solver.rollout import FiringsTracker
 from schemalang.solver.rollout import rollout as incremental_rollout
-from schemalang.solver.sat import SatSolver
+from schemalang.solver.sat import SOLVERS, SatSolver
 from schemalang.solver.unroll import Firings, Unrolled, prev_vars
 from schemalang.solver.work import WorkBudget
 
@@ -385,6 +385,26 @@ def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_clean
     assert len(result.actions) == 2 and result.penalties == () and result.unavoidable == ()
 
 
+def test_a_penalty_probe_cut_by_its_cap_ends_the_scan_at_that_penalty(monkeypatch):
+    """Under a budget, "can this penalty happen" is capped (a "no" can be a long proof): cut,
+    the penalty is avoided as if a plan could take it, and the answer says the scan stopped
+    there; without a budget the scan is exact."""
+    program = parse(
+        "attribute a, b, wall\naction noop, left, right\nreward pain = -1\n"
+        "schema s1: wall & left -> a\nschema s2: wall & right -> b\n"
+        "schema s3: a & b -> reward pain\n"
+    )
+    network = compile_program(program)
+    state = np.zeros((3, 1, 1), dtype=bool)
+    state[2] = True
+    monkeypatch.setattr(Problem, "SLACK_PROPAGATIONS", 0)
+    exact = Planner(network, horizon=3).decide(state)  # the phantom penalty is at t=2
+    assert exact.considered == 3 and exact.complete
+    cut = Planner(network, horizon=3).decide(state, timeout=WorkBudget(1.0))
+    assert cut.considered == 2 and not cut.complete
+    assert len(cut.actions) == 3 and cut.penalties == ()
+
+
 def test_a_finished_problem_is_freed_without_the_garbage_collector():
     """A decision's unrolling (tens of MB on a game frame) goes when its problem does, not
     at the collector's next full pass: nothing in a problem points back at it."""
@@ -481,6 +501,21 @@ def test_a_propagation_limit_stops_a_hard_query(name):
     with SatSolver(name) as solver:
         solver.add([[1, 2], [-1, 2], [-2, 3]])
         assert solver.solve([], propagations=10_000) is True
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+def test_a_wall_clock_budget_stops_a_hard_query_in_every_offered_solver(name):
+    from pysat.examples.genhard import PHP
+
+    with SatSolver(name) as solver:
+        solver.add(PHP(9).clauses)
+        start = time.perf_counter()
+        assert solver.solve([], budget=0.2) is None
+        assert time.perf_counter() - start < 2
+        assert solver.solve([], budget=0.0) is None  # answers at once, and can be asked again
+    with SatSolver(name) as solver:
+        solver.add([[1, 2], [-1, 2], [-2, 3]])
+        assert solver.solve([], budget=5.0) is True
 
 
 def test_unknown_and_unsafe_solvers_are_refused():
