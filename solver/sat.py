@@ -139,6 +139,8 @@ class SatSolver:
             self.propagations = self._solver.accum_stats().get("propagations", 0)
 
     def _solve_with_time_limit(self, assumptions: list[int], budget: float) -> bool | None:
+        if self.family in _CONFLICTS_ONLY:
+            return self._solve_in_slices(assumptions, budget)
         timer = threading.Timer(budget, self._solver.interrupt)
         timer.start()
         try:
@@ -146,6 +148,27 @@ class SatSolver:
         finally:
             timer.cancel()
             self._solver.clear_interrupt()
+
+    def _solve_in_slices(self, assumptions: list[int], budget: float) -> bool | None:
+        """A wall-clock budget for a solver python-sat cannot interrupt (CaDiCaL): calls
+        limited in conflicts, each sized by the rate so far to a quarter of the time left (an
+        interrupted call keeps what it learned, so slicing costs little)."""
+        end = time.perf_counter() + budget
+        conflicts = 100
+        while True:
+            start = time.perf_counter()
+            before = self._solver.accum_stats().get("conflicts", 0)
+            self._solver.conf_budget(conflicts)
+            try:
+                answer = self._solver.solve_limited(assumptions=assumptions)
+            finally:
+                self._solver.conf_budget(-1)
+            now = time.perf_counter()
+            if answer is not None or now >= end:
+                return answer
+            done = self._solver.accum_stats().get("conflicts", 0) - before
+            rate = done / max(now - start, 1e-6)
+            conflicts = max(100, int(rate * (end - now) / 4))
 
     def _solve_with_work_limit(self, assumptions: list[int], propagations: int) -> bool | None:
         if propagations <= 0:
