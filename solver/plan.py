@@ -521,12 +521,15 @@ class Problem:
                 unavoidable.append(t)
             if p <= 0:
                 continue
-            happens = self.sat.solve([*kept, p], **deadline.solver_limits())
-            if happens is None:
+            happens = self.sat.solve([*kept, p], **self._happens_limits(deadline))
+            if happens is None and deadline.left() == 0:
                 complete, span = False, t - 1
                 break
-            if not happens:  # the forward pass was too optimistic: no plan takes it
+            if happens is False:  # the forward pass was too optimistic: no plan takes it
                 continue
+            # None: the probe's cap cut it; the penalty is then treated as one a plan may
+            # take (avoiding it costs nothing if none does), and the scan ends here
+            complete = complete and happens is not None
             answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
             if answer is None:
                 complete = False
@@ -645,7 +648,10 @@ class Problem:
     SLACK = (8, 4)  # idle steps tried before a penalty decided at its own step, most first
     # the most work one slack attempt may take (~0.12 nominal s): slack is a preference, and
     # the rare attempt that needs more (8M propagations, half a second, in one of 90 scenes)
-    # is not worth a decision's time
+    # is not worth a decision's time. Under a budget, "can this penalty happen at all" gets
+    # the same cap: a "no" can be a long proof (a MiddleWall frame: 46k conflicts, 186M
+    # propagations in CaDiCaL, out of Glucose's reach in 120M), and "maybe" costs only a
+    # scan that stops at that penalty.
     SLACK_PROPAGATIONS = 3_000_000
 
     def _with_slack(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> None:
@@ -686,6 +692,11 @@ class Problem:
         if budget is not None and budget < self.SLACK_PROPAGATIONS * SECONDS_PER_PROPAGATION:
             return limits  # the time left binds first
         return {"propagations": self.SLACK_PROPAGATIONS}
+
+    def _happens_limits(self, deadline: _Deadline) -> dict:
+        """The limits of asking whether a penalty can happen: capped as a slack attempt when
+        the decision has a budget (an unbudgeted query answers exactly)."""
+        return deadline.solver_limits() if deadline.end is None else self._slack_limits(deadline)
 
     def _decisive_step(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> int:
         """The fewest first actions of the plan in hand after which no continuation takes the
