@@ -117,6 +117,11 @@ def update_firings(
     occ_schema,
     occ_drow,
     occ_dcol,
+    gate_ptr,
+    gate_attr,
+    gate_drow,
+    gate_dcol,
+    gate_first,
     test_attr,
     test_drow,
     test_dcol,
@@ -129,7 +134,8 @@ def update_firings(
     """The sorted keys and literal rows after the ``changed`` entries took their values in
     ``flat``: firings with a literal on an entry that turned false are dropped; groundings
     with a literal on one that turned true (found through the attribute's literal
-    occurrences) whose whole body now holds are merged in. ``scratch`` (all false, as long
+    occurrences, a gate at a time: ``Firings._index_occurrences``) whose whole body now
+    holds are merged in. ``scratch`` (all false, as long
     as ``flat``) is left as it was found. ``true_count`` (per attribute, its true entries
     before the change) comes back updated, as a new array."""
     true_count = true_count.copy()
@@ -151,29 +157,37 @@ def update_firings(
         occ_dcol,
     )
     # the groundings that start: a literal turned true and the whole body holds
-    schemas, rows, cols = _touched(
-        changed, flat, True, cells, width, height, occ_ptr, occ_schema, occ_drow, occ_dcol
-    )
-    on = np.empty(schemas.size, dtype=np.int64)
+    on = np.empty(_n_occurrences(changed, flat, True, cells, occ_ptr), dtype=np.int64)
     n_on = 0
-    for k in range(schemas.size):
-        row, col = rows[k], cols[k]
-        s = schemas[k]
-        holds = True
-        for j in range(test_attr.shape[1]):
-            b = test_attr[s, j]
-            if b >= n_attr:
-                break  # padding sorts last
-            r, c = row + test_drow[s, j], col + test_dcol[s, j]
-            if true_count[b] == 0 and 0 <= r < height and 0 <= c < width:
-                holds = False  # nowhere true: no need to read the state (~40% of candidates)
-                break
+    for e in changed:
+        if not flat[e]:
+            continue
+        a, cell = e // cells, e % cells
+        row0, col0 = cell // width, cell % width
+        for g in range(gate_ptr[a], gate_ptr[a + 1]):
+            b = gate_attr[g]
+            r, c = row0 + gate_drow[g], col0 + gate_dcol[g]
+            if b < n_attr and true_count[b] == 0 and 0 <= r < height and 0 <= c < width:
+                continue  # nowhere true: no need to read the state
             if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
-                holds = False
-                break
-        if holds:
-            on[n_on] = s * cells + row * width + col
-            n_on += 1
+                continue  # the gate's occurrences all need that entry
+            for o in range(gate_first[g], gate_first[g + 1]):
+                row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+                if not (0 <= row < height and 0 <= col < width):
+                    continue
+                s = occ_schema[o]
+                holds = True
+                for j in range(test_attr.shape[1]):
+                    b = test_attr[s, j]
+                    if b >= n_attr:
+                        break  # padding sorts last
+                    r, c = row + test_drow[s, j], col + test_dcol[s, j]
+                    if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
+                        holds = False
+                        break
+                if holds:
+                    on[n_on] = s * cells + row * width + col
+                    n_on += 1
     on = np.sort(on[:n_on])
     # merge the staying firings and the distinct starting ones (none of which fired before)
     n_lits = lits.shape[1]

@@ -97,14 +97,6 @@ class Firings:
         n_attr, height, width = state.shape
         self.cells, self.width, self.height, self.n_attr = height * width, width, height, n_attr
         self.TRUE, self.FALSE = n_attr * self.cells, n_attr * self.cells + 1
-        k, j = np.nonzero(network.lit_attr < n_attr)
-        attr = network.lit_attr[k, j]
-        order = np.argsort(attr, kind="stable")
-        self.occ_schema = k[order]
-        self.occ_drow = network.lit_drow[k, j][order]
-        self.occ_dcol = network.lit_dcol[k, j][order]
-        self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
-        np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
         # so that most candidates are rejected on the first column
         self.true_count = np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr)
@@ -116,6 +108,7 @@ class Firings:
         self.test_attr = np.take_along_axis(network.lit_attr, by_rarity, axis=1)
         self.test_drow = np.take_along_axis(network.lit_drow, by_rarity, axis=1)
         self.test_dcol = np.take_along_axis(network.lit_dcol, by_rarity, axis=1)
+        self._index_occurrences()
         self.beyond = np.where(np.append(network.outside, True), self.TRUE, self.FALSE)
         fired = network.fire_schemas(state, np.arange(len(network.schemas)))
         keys = fired.schema * self.cells + fired.row * width + fired.col
@@ -124,6 +117,33 @@ class Firings:
         self.lits = self.literals(self.keys)
         # shared by copies, so two threads must not update copies at once; all false between updates
         self._scratch = np.zeros(self.FALSE + 1, dtype=bool)
+
+    def _index_occurrences(self) -> None:
+        """Every literal occurrence by attribute (``occ_*``, ``occ_ptr``), and within an
+        attribute grouped by its *gate*: the first other literal its schema tests, at its
+        offset from the occurrence's entry (``gate_*``, ``gate_ptr`` per attribute,
+        ``gate_first`` per gate into the occurrences). An entry that turns true makes its
+        occurrences candidates; one read of a gate's entry rejects all of the gate's (a
+        paddle move turns ~60 entries true, whose ~9,000 occurrences share ~3,300 gates)."""
+        net, n_attr = self.network, self.n_attr
+        k, j = np.nonzero(net.lit_attr < n_attr)
+        attr, drow, dcol = net.lit_attr[k, j], net.lit_drow[k, j], net.lit_dcol[k, j]
+        tests = np.stack([self.test_attr, self.test_drow, self.test_dcol])  # (3, schemas, width)
+        tests = np.concatenate([tests, np.zeros((3, len(tests[0]), 1), np.int64)], axis=2)
+        tests[0, :, -1] = n_attr  # a schema with one literal: its gate is always true
+        first = tests[:, k, 0]
+        column = ((first[0] == attr) & (first[1] == drow) & (first[2] == dcol)).astype(np.int64)
+        gate = tests[:, k, column]
+        gate_attr, gate_drow, gate_dcol = gate[0], gate[1] - drow, gate[2] - dcol
+        order = np.lexsort((gate_dcol, gate_drow, gate_attr, attr))
+        self.occ_schema, self.occ_drow, self.occ_dcol = k[order], drow[order], dcol[order]
+        self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
+        np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
+        keys = np.stack([attr, gate_attr, gate_drow, gate_dcol])[:, order]
+        starts = np.flatnonzero(np.r_[True, (keys[:, 1:] != keys[:, :-1]).any(axis=0)])
+        self.gate_attr, self.gate_drow, self.gate_dcol = keys[1:, starts]
+        self.gate_first = np.append(starts, attr.size)
+        self.gate_ptr = np.searchsorted(keys[0, starts], np.arange(n_attr + 1))
 
     def copy(self) -> Firings:
         """An independent copy (updates replace the arrays, never write into them)."""
@@ -164,6 +184,11 @@ class Firings:
             self.occ_schema,
             self.occ_drow,
             self.occ_dcol,
+            self.gate_ptr,
+            self.gate_attr,
+            self.gate_drow,
+            self.gate_dcol,
+            self.gate_first,
             self.test_attr,
             self.test_drow,
             self.test_dcol,
