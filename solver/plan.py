@@ -533,14 +533,19 @@ class Problem:
             answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
             if answer is None:
                 complete = False
+            # slack only for a penalty known to be possible: where it is in doubt, finding
+            # the step that decides it asks the same hard question again
+            slack = happens is True
             if answer and self.vanishing:
                 complete = self._fewest_vanishings(
                     [*kept, -p],
                     t,
                     deadline,
-                    lambda held, p=p, t=t: self._with_slack([*kept, *held], p, t, deadline),
+                    (lambda held, p=p, t=t: self._with_slack([*kept, *held], p, t, deadline))
+                    if slack
+                    else None,
                 )
-            elif answer:
+            elif answer and slack:
                 self._with_slack(kept, p, t, deadline)
             if answer is not False:
                 span = t if answer else t - 1

@@ -398,11 +398,14 @@ def test_a_penalty_probe_cut_by_its_cap_ends_the_scan_at_that_penalty(monkeypatc
     state = np.zeros((3, 1, 1), dtype=bool)
     state[2] = True
     monkeypatch.setattr(Problem, "SLACK_PROPAGATIONS", 0)
+    slack_for = []  # no slack for a penalty in doubt: its decisive step is the same question
+    monkeypatch.setattr(Problem, "_with_slack", lambda self, kept, p, t, d: slack_for.append(t))
     exact = Planner(network, horizon=3).decide(state)  # the phantom penalty is at t=2
     assert exact.considered == 3 and exact.complete
+    slack_for.clear()
     cut = Planner(network, horizon=3).decide(state, timeout=WorkBudget(1.0))
     assert cut.considered == 2 and not cut.complete
-    assert len(cut.actions) == 3 and cut.penalties == ()
+    assert len(cut.actions) == 3 and cut.penalties == () and slack_for == []
 
 
 def test_a_finished_problem_is_freed_without_the_garbage_collector():
