@@ -144,6 +144,16 @@ class _Deadline:
         return {"budget": left}
 
 
+def _capped(limits: dict, propagations: int) -> dict:
+    """Solver ``limits`` (:meth:`_Deadline.solver_limits`) with at most ``propagations``."""
+    if "propagations" in limits:
+        return {"propagations": min(limits["propagations"], propagations)}
+    budget = limits["budget"]
+    if budget is not None and budget < propagations * SECONDS_PER_PROPAGATION:
+        return limits  # the time left binds first
+    return {"propagations": propagations}
+
+
 class _ClauseSink:
     """Where a problem's clauses go: its solver, and a record when DIMACS export is wanted.
     Its own object, not a method of the problem: the encoder holding a bound method made
@@ -530,7 +540,9 @@ class Problem:
             # None: the probe's cap cut it; the penalty is then treated as one a plan may
             # take (avoiding it costs nothing if none does), and the scan ends here
             complete = complete and happens is not None
-            answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
+            answer = self._solve_trying(
+                [*kept, -p], [("noop",) * t] if self._can_idle else [], deadline.solver_limits()
+            )
             if answer is None:
                 complete = False
             # slack only for a penalty known to be possible: where it is in doubt, finding
@@ -670,18 +682,18 @@ class Problem:
         see (a paddle moved onto a ball lets it through): the plan is then done as soon as it
         can be and idles from there to the penalty. The solver is left holding a model of the
         plan chosen."""
-        if "noop" not in self.network.actions:
+        if not self._can_idle:
             return
         avoided = [*kept, -penalty]
-        steps = self.unrolled.steps[:t]
-        noop = self.network.actions.index("noop")
-        idle = self._solver_ids([s.actions[noop] for s in steps])
+        idle = self._action_literals(("noop",) * t)
+        in_hand = self._actions(t)  # the plan that avoids it: tried first, idling from there
         if t - self._decisive_step(kept, penalty, t, deadline) <= max(self.SLACK):
             starts = [max(0, t - m) for m in self.SLACK]
         else:
-            starts = [self._earliest_idle_start(avoided, idle, t, deadline)]
+            starts = [self._earliest_idle_start(avoided, idle, in_hand, deadline)]
         for first in dict.fromkeys(starts):  # distinct, in order
-            if self.sat.solve([*avoided, *idle[first:]], **self._slack_limits(deadline)):
+            limits = self._slack_limits(deadline)
+            if self._solve_trying([*avoided, *idle[first:]], [in_hand[:first]], limits):
                 return
         # back to a plan without slack: found before, so not left to a budget that the slack
         # attempts may have spent (that would lose the avoided penalty)
@@ -690,13 +702,38 @@ class Problem:
     def _slack_limits(self, deadline: _Deadline) -> dict:
         """The limits of one solver call made for slack: what is left of the decision's
         budget, and at most SLACK_PROPAGATIONS."""
-        limits = deadline.solver_limits()
-        if "propagations" in limits:
-            return {"propagations": min(limits["propagations"], self.SLACK_PROPAGATIONS)}
-        budget = limits["budget"]
-        if budget is not None and budget < self.SLACK_PROPAGATIONS * SECONDS_PER_PROPAGATION:
-            return limits  # the time left binds first
-        return {"propagations": self.SLACK_PROPAGATIONS}
+        return _capped(deadline.solver_limits(), self.SLACK_PROPAGATIONS)
+
+    # a candidate that propagates without conflict is a model in all but name; the cap only
+    # stops one that leaves the solver something to search
+    CANDIDATE_PROPAGATIONS = 200_000
+
+    @property
+    def _can_idle(self) -> bool:
+        return "noop" in self.network.actions
+
+    def _action_literals(self, actions: Sequence[str]) -> list[int]:
+        """Solver literals that fix the first ``len(actions)`` steps' actions."""
+        index = self.network.actions.index
+        steps = self.unrolled.steps[: len(actions)]
+        return self._solver_ids([s.actions[index(a)] for s, a in zip(steps, actions, strict=True)])
+
+    def _solve_trying(
+        self, assumptions: list[int], candidates: Sequence[Sequence[str]], limits: dict
+    ) -> bool | None:
+        """The answer for ``assumptions``, trying the action sequences ``candidates`` first.
+        With the actions given, unit propagation decides the world (the gates are full
+        equivalences): a candidate is checked by propagation alone, which leaves the solver
+        as it was when it fails, and becomes the model when it holds. The search alone took
+        up to 5.8M propagations (0.6 s) to find a plan as simple as standing still. Same
+        answer; the model may differ."""
+        for plan in candidates:
+            trial = [*assumptions, *self._action_literals(plan)]
+            if self.sat.propagates(trial) is False:
+                continue
+            if self.sat.solve(trial, **_capped(limits, self.CANDIDATE_PROPAGATIONS)):
+                return True
+        return self.sat.solve(assumptions, **limits)
 
     def _happens_limits(self, deadline: _Deadline) -> dict:
         """The limits of asking whether a penalty can happen: capped as a slack attempt when
@@ -722,14 +759,21 @@ class Problem:
         return settled
 
     def _earliest_idle_start(
-        self, avoided: list[int], idle: list[int], t: int, deadline: _Deadline
+        self,
+        avoided: list[int],
+        idle: list[int],
+        in_hand: tuple[str, ...],
+        deadline: _Deadline,
     ) -> int:
-        """The earliest step from which idling up to ``t`` still keeps ``avoided`` (binary
-        search: a plan that idles from p idles from p + 1 too)."""
-        feasible, infeasible = t, -1
+        """The earliest step from which idling up to ``len(idle)`` still keeps ``avoided``
+        (binary search: a plan that idles from p idles from p + 1 too), trying the plan
+        ``in_hand`` up to there first."""
+        feasible, infeasible = len(idle), -1
         while feasible - infeasible > 1:
             first = (feasible + infeasible) // 2
-            answer = self.sat.solve([*avoided, *idle[first:]], **self._slack_limits(deadline))
+            answer = self._solve_trying(
+                [*avoided, *idle[first:]], [in_hand[:first]], self._slack_limits(deadline)
+            )
             if answer is None:
                 break
             feasible, infeasible = (first, infeasible) if answer else (feasible, first)

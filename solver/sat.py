@@ -35,6 +35,8 @@ _TIME_ONLY = {"maplecm", "maplesat", "cryptosat"}  # neither: the equivalent in 
 # cost of adding the ~100k clauses of a decision. Family: (handle attribute, function).
 _DIRECT_ADD = {"glucose4": ("glucose", pysolvers.glucose41_add_cl)}
 
+_NO_PROPAGATE: set[str] = set()  # families whose backend has no propagate() (found on use)
+
 SOLVERS = ("g4", "g3", "g42", "cd195", "cd153", "cd103", "cd300", "m22", "mgh", "mep", "mc")
 SOLVERS += ("gc3", "gc4", "mcb", "mcm", "mpl", "mg3")
 
@@ -186,6 +188,20 @@ class SatSolver:
             return self._solver.solve_limited(assumptions=assumptions)
         finally:
             limit(-1)
+
+    def propagates(self, assumptions: list[int]) -> bool | None:
+        """Whether unit propagation alone under ``assumptions`` meets no conflict (None where
+        the backend cannot say). Nothing the solver holds changes: no clause is learned, no
+        phase saved, the last model is kept."""
+        if self.family in _NO_PROPAGATE:
+            return None
+        try:
+            status, _ = self._solver.propagate(assumptions=assumptions, phase_saving=0)
+        except NotImplementedError:
+            _NO_PROPAGATE.add(self.family)
+            return None
+        self.propagations = self._solver.accum_stats().get("propagations", 0)
+        return bool(status)
 
     @property
     def has_model(self) -> bool:

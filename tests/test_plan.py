@@ -521,6 +521,16 @@ def test_a_wall_clock_budget_stops_a_hard_query_in_every_offered_solver(name):
         assert solver.solve([], budget=5.0) is True
 
 
+@pytest.mark.parametrize("name", ["g4", "m22"])
+def test_propagation_checks_a_candidate_without_touching_the_solver(name):
+    with SatSolver(name) as solver:
+        solver.add([[-1, 2], [-2, 3], [-3, -4], [1, 4]])  # 1 -> 2 -> 3 -> not 4
+        assert solver.solve([-1]) is True and solver.true_set() == {4}
+        assert solver.propagates([1, 4]) is False  # 1 forces not 4
+        assert solver.propagates([1]) is True
+        assert solver.has_model and solver.true_set() == {4}  # the last model is kept
+
+
 def test_unknown_and_unsafe_solvers_are_refused():
     with pytest.raises(UsageError, match="unknown solver"):
         SatSolver("nope")
