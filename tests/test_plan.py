@@ -369,17 +369,22 @@ def test_exported_dimacs_gives_the_same_answer_in_another_solver(case):
         assert other.solve() == (result.status is Status.REACHABLE)
 
 
-def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_cleanly():
-    # a at t=1 needs left, b at t=1 needs right: "a & b" at t=1 is possible for the forward
-    # pass and for no plan; it is the last penalty in reach, so the scan ends on an UNSAT call
+def phantom_penalty_world():
+    """a needs left, b needs right, the penalty needs both: the forward pass allows it at
+    every step from t=2, no plan takes it."""
     program = parse(
         "attribute a, b, wall\naction noop, left, right\nreward pain = -1\n"
         "schema s1: wall & left -> a\nschema s2: wall & right -> b\n"
         "schema s3: a & b -> reward pain\n"
     )
-    network = compile_program(program)
     state = np.zeros((3, 1, 1), dtype=bool)
     state[2] = True
+    return compile_program(program), state
+
+
+def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_cleanly():
+    # the phantom at t=2 is the last penalty in reach, so the scan ends on an UNSAT call
+    network, state = phantom_penalty_world()
     result = Planner(network, horizon=2).decide(state)
     assert result.status is Status.UNREACHABLE
     assert len(result.actions) == 2 and result.penalties == () and result.unavoidable == ()
@@ -389,14 +394,7 @@ def test_a_penalty_probe_cut_by_its_cap_ends_the_scan_at_that_penalty(monkeypatc
     """Under a budget, "can this penalty happen" is capped (a "no" can be a long proof): cut,
     the penalty is avoided as if a plan could take it, and the answer says the scan stopped
     there; without a budget the scan is exact."""
-    program = parse(
-        "attribute a, b, wall\naction noop, left, right\nreward pain = -1\n"
-        "schema s1: wall & left -> a\nschema s2: wall & right -> b\n"
-        "schema s3: a & b -> reward pain\n"
-    )
-    network = compile_program(program)
-    state = np.zeros((3, 1, 1), dtype=bool)
-    state[2] = True
+    network, state = phantom_penalty_world()
     monkeypatch.setattr(Problem, "SLACK_PROPAGATIONS", 0)
     slack_for = []  # no slack for a penalty in doubt: its decisive step is the same question
     monkeypatch.setattr(Problem, "_with_slack", lambda self, kept, p, t, d: slack_for.append(t))
