@@ -433,3 +433,46 @@ def varints(values):
         out[n] = np.uint8(x)
         n += 1
     return out[:n]
+
+
+@njit(cache=True, nogil=True)
+def first_equal_rows(rows):
+    """For each row, the first row holding the same values in some order (``np.unique`` of the
+    rows sorted, ``axis=0``, as the first index of each row's class): rows compared exactly,
+    through an open-addressing table keyed by a hash of the sorted row."""
+    n, width = rows.shape
+    ordered = rows.copy()
+    for i in range(n):  # rows are short (a gate's literals): insertion sort
+        for a in range(1, width):
+            v = ordered[i, a]
+            b = a - 1
+            while b >= 0 and ordered[i, b] > v:
+                ordered[i, b + 1] = ordered[i, b]
+                b -= 1
+            ordered[i, b + 1] = v
+    capacity = 2 * n + 1
+    table = np.full(capacity, -1, dtype=np.int64)
+    first = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        h = np.uint64(0)
+        for a in range(width):
+            h = (h + np.uint64(ordered[i, a])) * np.uint64(0x9E3779B97F4A7C15)
+        slot = _first_slot(h, capacity)
+        while True:
+            j = table[slot]
+            if j < 0:
+                table[slot] = i
+                first[i] = i
+                break
+            same = True
+            for a in range(width):
+                if ordered[j, a] != ordered[i, a]:
+                    same = False
+                    break
+            if same:
+                first[i] = j
+                break
+            slot += 1
+            if slot == capacity:
+                slot = 0
+    return first

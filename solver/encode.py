@@ -10,7 +10,9 @@ the actions are fixed (DESIGN §7):
     r  <-> OR(reward groundings)
     exactly one action per step
 
-A variable's defining clauses do not depend on the query, so the encoder keeps, per step, which
+Groundings with the same body and action (schemas for the parts of one event: a ball's move, its
+colour's, its velocity's) share one gate variable. A variable's defining clauses do not depend on
+the query, so the encoder keeps, per step, which
 gates it has emitted and, asked for new targets, walks back only through gates not yet emitted.
 """
 
@@ -21,6 +23,8 @@ from collections.abc import Callable
 import numpy as np
 from schemalang.solver.sorted_values import unique
 from schemalang.solver.unroll import Step, Unrolled, prev_vars, take
+
+from schemalang.kernels import first_equal_rows
 
 Clause = list[int]
 
@@ -86,6 +90,12 @@ class VarMap:
         ids = np.asarray(ids, dtype=np.int64)
         inside = ids < self.to_solver.size
         return np.where(inside, self.to_solver[np.where(inside, ids, 0)], 0)
+
+    def alias(self, ids: np.ndarray, targets: np.ndarray) -> None:
+        """Give the network ids ``ids`` the solver variables of ``targets`` (numbered already)."""
+        if ids.size:
+            self._cover(int(ids.max()))
+            self.to_solver[ids] = self.to_solver[targets]
 
     def fresh(self) -> int:
         """A new solver variable for an encoding auxiliary."""
@@ -227,10 +237,16 @@ class Encoder:
         body = take(layer_var, lits)
         act_var = take(step.actions, step.g_action[g])
         body = np.concatenate((body, act_var[:, None]), axis=1)
+        # groundings of schemas with the same body (a ball's move and its colour's) are one
+        # gate: a fifth of a large cone's gates
+        first = first_equal_rows(body)
+        own = first == np.arange(g.size)
         gate = step.g_var[g]
-        rows, cols = np.nonzero(body)
-        self._emit_pairs(-gate[rows], body[rows, cols])
-        self._emit_matrix(np.concatenate((gate[:, None], -body), axis=1))
+        body_own, gate_own = body[own], gate[own]
+        rows, cols = np.nonzero(body_own)
+        self._emit_pairs(-gate_own[rows], body_own[rows, cols])
+        self._emit_matrix(np.concatenate((gate_own[:, None], -body_own), axis=1))
+        self.vars.alias(gate[~own], gate[first[~own]])
 
     def _emit_entries(self, t: int, x: np.ndarray) -> None:
         """Stay and successor gates of layer t+1's entries ``x``."""

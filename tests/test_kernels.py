@@ -13,6 +13,7 @@ from schemalang.kernels import (
     cells_near,
     digest_rows,
     digest_windows,
+    first_equal_rows,
     grid_digests,
     group_rows,
 )
@@ -27,6 +28,17 @@ def test_any_member_is_the_members_or_at_each_cell(seed, n_members, n_cells, n_a
     cells = rng.integers(0, n_cells, n_asked)
     expected = flat[members[:, None] * n_cells + cells[None, :]].any(axis=0)
     assert np.array_equal(any_member(flat, members, cells, n_cells), expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 400), st.integers(1, 5), st.integers(1, 8))
+def test_first_equal_rows_is_the_first_row_of_each_class_of_rows_equal_as_sets(seed, n, width, top):
+    rng = np.random.default_rng(seed)
+    rows = rng.integers(0, top, (n, width))
+    _, first, inverse = np.unique(
+        np.sort(rows, axis=1), axis=0, return_index=True, return_inverse=True
+    )
+    assert np.array_equal(first_equal_rows(rows), first[inverse.reshape(-1)])
 
 
 @settings(max_examples=40, deadline=None)
