@@ -47,10 +47,11 @@ def play_episode(
     vanishing: tuple[str, ...] = VANISHING,
     on_frame: Callable[[np.ndarray], None] | None = None,
     watch: Callable[[BreakoutEngine, float], None] | None = None,
+    on_act: Callable[[np.ndarray, int], None] | None = None,
 ) -> Episode:
     """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame,
     ``watch`` the engine (recording its events) and the reward, after the reset and after
-    every step."""
+    every step, ``on_act`` each entity state the agent acted on and the action it chose."""
     variant = resolve(env_name)
     limit = max_frames if max_frames is not None else variant.max_episode_steps
     env = make(variant.short, entities=True, deterministic=deterministic, max_episode_steps=limit)
@@ -74,6 +75,8 @@ def play_episode(
     score, frames, done = 0.0, 0, False
     while not done:
         action = agent.act(info["entities"])
+        if on_act:
+            on_act(info["entities"], action)
         observation, reward, terminated, truncated, info = env.step(action)
         if on_frame:
             on_frame(observation)
