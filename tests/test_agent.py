@@ -216,12 +216,25 @@ def test_watching_an_episode_sees_every_step_and_changes_nothing():
     def watch(engine, reward):
         seen.append((engine.record_events, engine.frame, reward))
 
+    acted = []
     options = {"max_frames": 60, "deterministic": True, "horizon": 20}
-    watched = play_episode(network, "mini", 4, watch=watch, **options)
+    watched = play_episode(
+        network, "mini", 4, watch=watch, on_act=lambda s, a: acted.append((s, a)), **options
+    )
     plain = play_episode(network, "mini", 4, **options)
     assert [frame for _, frame, _ in seen] == list(range(watched.frames + 1))
     assert all(recording for recording, _, _ in seen)
     assert sum(reward for _, _, reward in seen) == watched.score
+    # on_act saw the states acted on and the actions played: replayed, they give the same game
+    env = make("mini", entities=True, deterministic=True, max_episode_steps=60)
+    _, info = env.reset(seed=4)
+    assert len(acted) == watched.frames
+    score = 0.0
+    for state, action in acted:
+        assert np.array_equal(state, info["entities"])
+        _, reward, *_, info = env.step(action)
+        score += reward
+    assert score == watched.score
     assert (watched.score, watched.frames, watched.decisions) == (
         plain.score,
         plain.frames,
