@@ -86,14 +86,6 @@ def vanishing_attributes(network: Network, names: Sequence[str]) -> tuple[int, .
     return tuple(network.attributes.index(n) for n in names if n in network.attributes)
 
 
-def _constant_tail(actions: Sequence[int | str]) -> int:
-    """The first index from which every action is the last one."""
-    i = len(actions) - 1
-    while i > 0 and actions[i - 1] == actions[-1]:
-        i -= 1
-    return max(i, 0)
-
-
 def rollout(
     network: Network,
     state: np.ndarray,
@@ -106,10 +98,7 @@ def rollout(
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
     updates) save evaluating every grounding of the first state. With ``until_reward`` the
-    rollout ends after the first step with any reward, or after a step that changed nothing
-    where every action left is the same as its own: a fixed point, which every later step
-    repeats, rewardless (an aim's rollout idling after its ball left the imagination spent a
-    quarter of its steps there).
+    rollout ends after the first step with any reward.
 
     With ``vanishing`` (attribute ids), each step's rewards carry one more entry, true at the
     step where the last true entry of those attributes turns false with no reward: the network
@@ -127,8 +116,7 @@ def rollout(
     present = int(state[watched].sum())
     _, flags, _, cell_mark, _ = StepScratch.for_thread(flat.size - 2, n_cells).arrays
     derived = derived_arrays(network)
-    constant_from = _constant_tail(actions)
-    for t, action in enumerate(actions):
+    for action in actions:
         changed, reward = rollout_step(
             firings.keys, network.action_id(action), network.action, network.head_kind,
             network.head_index, len(network.rewards), flat, *derived, mismatched, flags,
@@ -141,7 +129,7 @@ def rollout(
             reward = np.append(reward, was_present > 0 and present == 0 and not reward.any())
         states.append_change(changed, flat[changed])
         rewards.append(reward)
-        if until_reward and (reward.any() or (t >= constant_from and not changed.size)):
+        if until_reward and reward.any():
             break
         firings.update(changed, flat)
     return states, rewards

@@ -7,7 +7,7 @@ import weakref
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
@@ -123,35 +123,11 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
         s, r = network.predict(s, action)
         assert np.array_equal(states[t], s), f"state at step {t}"
         assert np.array_equal(rewards[t - 1], r), f"rewards at step {t}"
-    check_rollout_until_reward(network, state, actions, states, rewards)
-
-
-def check_rollout_until_reward(network, state, actions, states, rewards):
-    """With ``until_reward`` the rollout is the full one cut at its first reward, or earlier at
-    a fixed point: from there on the actions are all the same, and nothing changes."""
     first = next((t for t, r in enumerate(rewards, start=1) if r.any()), len(actions))
     cut_states, cut_rewards = incremental_rollout(network, state, actions, until_reward=True)
-    n = len(cut_rewards)
-    assert n <= first and len(cut_states) == n + 1
-    assert all(np.array_equal(a, b) for a, b in zip(cut_rewards, rewards[:n], strict=True))
-    assert np.array_equal(cut_states[-1], states[n])
-    if n < first:
-        assert len(set(actions[n - 1 :])) == 1
-        assert all(np.array_equal(states[t], states[n]) for t in range(n - 1, len(actions) + 1))
-        assert not any(r.any() for r in rewards[n - 1 :])
-    return n < first
-
-
-@SETTINGS
-@given(problems(), st.data())
-def test_a_rollout_until_reward_stops_at_a_fixed_point_of_its_last_action(case, data):
-    program, state, horizon = case
-    network = compile_program(program)
-    actions = data.draw(st.lists(st.sampled_from(ACTIONS), max_size=horizon))
-    actions += [data.draw(st.sampled_from(ACTIONS))] * (2 * horizon + 2)
-    states, rewards = incremental_rollout(network, state, actions)
-    fixed = check_rollout_until_reward(network, state, actions, states, rewards)
-    event(f"stopped at a fixed point: {fixed}")
+    assert len(cut_rewards) == first and len(cut_states) == first + 1
+    assert all(np.array_equal(a, b) for a, b in zip(cut_rewards, rewards[:first], strict=False))
+    assert np.array_equal(cut_states[-1], states[first])
 
 
 @SETTINGS
