@@ -40,6 +40,10 @@ EPS = 1e-7
 # nearly always the rarest thing that moves (the ball rather than a brick pixel), so a schema
 # cannot fire on static scenery it never saw (measured: `empty` precision 0.55 -> 0.97 on Mini).
 ANCHOR_RARITY = 2.0
+# In the first LP, each feature also costs this share of the lightest positive's weight per
+# unit of its feature cost: of two literals that lose the same positives, the nearer is taken
+# (left to the LP, the paddle's colour two cells away won over the floor just below the target).
+TIE_BREAK = 1e-3
 PATTERN_BLOCK = 1 << 22  # entries of negatives x seed features read at a time
 FIRST_NEGATIVES = 200
 ADD_PER_ROUND = 500
@@ -275,7 +279,7 @@ def _fit(
     fixed = np.isin(active, required(seed)) if required else np.zeros(len(active), dtype=bool)
     fixed[anchor_at] = True
     # 1. find the cluster of positives one relaxed schema can solve
-    objective = weights_p @ missing_p
+    objective = weights_p @ missing_p + TIE_BREAK * float(weights_p.min()) * cost
     if layout_cost is not None:
         objective = objective + float(weights_p.sum()) * layout_cost[active]
     w = _lp(objective, missing_n, fixed, stats)

@@ -106,24 +106,30 @@ class Learner:
         self.seed_priority = np.argsort(self.seed_priority)  # rank of each row
         self._wide_guard(centre_totals)
 
-    LAYOUT_COST = 0.01  # per cell from the target: the share of coverage a static literal costs
+    # per cell from the target beyond the adjacent ones: the share of coverage a static literal
+    # costs (the floor just below a cell is what a ball entering it meets, not a coincidence)
+    LAYOUT_COST = 0.01
 
     @property
     def layout_cost(self) -> np.ndarray:
         """Per feature, its price in the greedy step's first LP (``learn_conjunctions``): for an
         attribute that never changes in the data (a wall, the floor), LAYOUT_COST of the
-        positives' weight per cell of distance from the target; nothing for the others.
+        positives' weight per cell of distance from the target beyond the first; nothing for
+        the others (nor for scenery next to the target).
 
         Such a literal holds in the training layout wherever the cause does, and may cover more:
         the floor is always 3 rows below Mini's paddle, so `floor@(-3,-1)` separates as well as
         `empty` and also holds with the ball in the target cell. Free, the LP took it from 100k
         frames, and the paddle stopped moving wherever it is raised (OffsetPaddle: 0.54 of the
-        transitions predicted exactly; priced, 0.96)."""
+        transitions predicted exactly; priced, 0.96). Priced next to the target too, the floor
+        just below lost to a coincidence two cells away that covered as much (`red@(-2,2)`: the
+        paddle, which the dodging explorer's balls had just passed), and no ball entered the
+        floor at velocity (-2,-1) where the paddle was not beside it."""
         if self._layout_cost is None:
             static = np.ones(len(self.vocabulary), dtype=bool)
             static[self.changing_attributes()] = False
             static[[a for a, key in enumerate(self.vocabulary) if key in self.derived]] = False
-            cells = np.outer(self.LAYOUT_COST * self.distance, static).ravel()
+            cells = np.outer(self.LAYOUT_COST * np.maximum(self.distance - 1, 0), static).ravel()
             self._layout_cost = np.concatenate([cells, np.zeros(len(self.actions))])
         return self._layout_cost
 

@@ -80,6 +80,39 @@ def test_priced_scenery_gives_way_to_a_local_literal_that_loses_little_coverage(
     assert learned(0.05) == [(0, 2)]  # a price below the coverage lost is paid
 
 
+def tie_problem(near: int, far: int):
+    """Feature 0: the ball about to enter the target (the anchor); ``near``: the floor just
+    below the target; ``far``: the paddle's colour two cells away, there in Mini's data on as
+    many floor entries as the floor (the explorer's balls pass just beside the paddle).
+    Either separates the target's positives from its negatives."""
+    rows = [[0, near, far]] * 5 + [[0, near]] * 2 + [[0, far]] * 2
+    n_positive = len(rows)
+    rows += [[0]] * 20 + [[near, far]] * 50 + [[near]] * 40 + [[far]] * 40
+    matrix = np.zeros((len(rows), 3), dtype=bool)
+    for i, on in enumerate(rows):
+        matrix[i, on] = True
+    label = np.zeros(len(rows), dtype=bool)
+    label[:n_positive] = True
+    return DenseFeatures(matrix), label
+
+
+@pytest.mark.parametrize("near, far", [(1, 2), (2, 1)])
+def test_of_two_literals_that_separate_as_well_the_nearer_one_is_taken(near, far):
+    features, label = tie_problem(near, far)
+    positives, negatives = np.flatnonzero(label), np.flatnonzero(~label)
+    cost = np.ones(3)
+    cost[near], cost[far] = 1.01, 1.04  # as the learner's: 1 plus a little per cell of distance
+    found, _ = learn_conjunctions(
+        features,
+        [np.array([p]) for p in positives],
+        np.ones(len(positives)),
+        negatives,
+        feature_cost=cost,
+        min_support=3,  # what the other literal would cover alone is too rare to keep
+    )
+    assert [c.features for c in found] == [tuple(sorted((0, near)))]
+
+
 def test_row_sums_taken_in_blocks_equal_the_whole_product(monkeypatch):
     rng = np.random.default_rng(3)
     matrix, values = rng.random((1000, 37)) < 0.3, rng.random(37)
@@ -171,6 +204,19 @@ def test_a_rare_row_index_returns_the_rows_of_its_rare_types_across_blocks():
 def mini_learner():
     dataset = collect_rows("mini", 800, seed=1, deterministic=True)
     return Learner(dataset, vocabulary_of("mini"), ACTIONS)
+
+
+def test_static_scenery_is_priced_by_its_distance_beyond_the_adjacent_cells(mini_learner):
+    learner = mini_learner
+    vocabulary = learner.vocabulary
+    n_cells = len(learner.distance)
+    price = learner.layout_cost[: n_cells * len(vocabulary)].reshape(n_cells, -1)
+    floor, ball = vocabulary.index("floor"), vocabulary.index("ball")
+    assert np.allclose(price[:, floor], learner.LAYOUT_COST * np.maximum(learner.distance - 1, 0))
+    assert price[learner.distance == 1, floor].max() == 0  # the floor just below is free
+    assert price[learner.distance > 1, floor].min() > 0
+    assert not price[:, ball].any()  # what moves is never priced
+    assert not learner.layout_cost[n_cells * len(vocabulary) :].any()  # nor the actions
 
 
 def test_no_learned_schema_fires_on_a_training_negative(mini_learner):
