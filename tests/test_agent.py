@@ -10,6 +10,7 @@ from schemalang.envs import constants as C
 from schemalang.envs import make
 from schemalang.solver.plan import Planner
 from schemalang.solver.rollout import rollout
+from schemalang.solver.work import WorkBudget
 
 import schemalang
 from schemalang.agent import agent as agent_module
@@ -64,7 +65,9 @@ def test_plans_match_the_oracle_and_the_real_game(variant):
         if not engine.balls:
             continue
         network = network_for(env)
-        result = Planner(network, horizon=HORIZON).earliest(state, timeout=30)
+        # a work budget: a wall-clock one also counts compiling the kernels on a fresh install
+        # (44 s of a 30-s budget once, on a busy machine)
+        result = Planner(network, horizon=HORIZON).earliest(state, timeout=WorkBudget(30))
         oracle = earliest_reward(deterministic_copy(engine), HORIZON)
         if oracle.reachable and within_the_example(engine, oracle.step):
             assert result.reachable and result.step == oracle.step
@@ -474,7 +477,7 @@ def test_a_model_learned_on_mini_plans_like_the_oracle(learned_program):
             env, state = observe_env(variant, seed=scene, steps=int(rng.integers(5, 200)))
             engine = env.unwrapped.engine
             oracle = earliest_reward(deterministic_copy(engine), HORIZON)
-            result = planner.earliest(state, timeout=60)
+            result = planner.earliest(state, timeout=WorkBudget(60))
             assert result.step == oracle.step, (variant, scene)
             if result.reachable:
                 game = deterministic_copy(engine)

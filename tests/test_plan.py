@@ -441,7 +441,7 @@ def test_a_tiny_budget_times_out_promptly():
     start = time.perf_counter()
     result = Planner(network, horizon=80).earliest(state, timeout=0.0)
     assert result.status is Status.TIMEOUT and time.perf_counter() - start < 5
-    result = Planner(network, horizon=80).earliest(state, timeout=30)
+    result = Planner(network, horizon=80).earliest(state, timeout=WorkBudget(30))
     assert result.status is Status.REACHABLE and result.step == 60  # 59 moves, then the hit
     assert set(result.actions[:59]) == {"right"}
 
