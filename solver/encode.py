@@ -12,8 +12,8 @@ the actions are fixed (DESIGN §7):
 
 Groundings with the same body and action (schemas for the parts of one event: a ball's move, its
 colour's, its velocity's) share one gate variable. A variable's defining clauses do not depend on
-the query, so the encoder keeps, per step, which
-gates it has emitted and, asked for new targets, walks back only through gates not yet emitted.
+the query, so the encoder keeps, per step, which gates it has emitted and, asked for new targets,
+walks back only through gates not yet emitted.
 """
 
 from __future__ import annotations
