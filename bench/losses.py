@@ -109,6 +109,8 @@ def main() -> None:
     parser.add_argument("--horizon", type=int, default=40)
     parser.add_argument("--foresight", type=int, default=20, help="steps looked back at most")
     args = parser.parse_args()
+    if args.foresight < 1:
+        parser.error("--foresight must be at least 1")
     network = load_network(args.model, args.variant)
     total = LossWatcher()
     foreseen: list[int] = []
