@@ -92,13 +92,14 @@ def rollout(
     actions: Sequence[int | str],
     firings: Firings | None = None,
     *,
-    until_reward: bool = False,
+    until_reward: bool | np.ndarray = False,
     vanishing: Sequence[int] = (),
 ) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
     updates) save evaluating every grounding of the first state. With ``until_reward`` the
-    rollout ends after the first step with any reward.
+    rollout ends after the first step with any reward, or, given a mask over the network's
+    rewards (e.g. its penalties), with any of those.
 
     With ``vanishing`` (attribute ids), each step's rewards carry one more entry, true at the
     step where the last true entry of those attributes turns false with no reward: the network
@@ -116,6 +117,7 @@ def rollout(
     present = int(state[watched].sum())
     _, flags, _, cell_mark, _ = StepScratch.for_thread(flat.size - 2, n_cells).arrays
     derived = derived_arrays(network)
+    stops = _stopping_rewards(network, until_reward, bool(vanishing))
     for action in actions:
         changed, reward = rollout_step(
             firings.keys, network.action_id(action), network.action, network.head_kind,
@@ -129,7 +131,21 @@ def rollout(
             reward = np.append(reward, was_present > 0 and present == 0 and not reward.any())
         states.append_change(changed, flat[changed])
         rewards.append(reward)
-        if until_reward and reward.any():
+        if stops is not None and reward[stops].any():
             break
         firings.update(changed, flat)
     return states, rewards
+
+
+def _stopping_rewards(
+    network: Network, until_reward: bool | np.ndarray, vanishing: bool
+) -> np.ndarray | None:
+    """The mask of a step's reward entries that end a rollout (None: none does); a vanishing
+    ends it whenever any reward would."""
+    if until_reward is False:
+        return None
+    n = len(network.rewards)
+    mask = np.ones(n, dtype=bool) if until_reward is True else np.asarray(until_reward, bool)
+    if mask.shape != (n,):
+        raise ValueError(f"until_reward: a mask over the {n} rewards, not of shape {mask.shape}")
+    return np.append(mask, True) if vanishing else mask

@@ -128,6 +128,12 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
     assert len(cut_rewards) == first and len(cut_states) == first + 1
     assert all(np.array_equal(a, b) for a, b in zip(cut_rewards, rewards[:first], strict=False))
     assert np.array_equal(cut_states[-1], states[first])
+    negative = network.reward_values < 0  # a mask: only those rewards end it
+    until_penalty = next(
+        (t for t, r in enumerate(rewards, start=1) if r[negative].any()), len(actions)
+    )
+    _, penalty_cut = incremental_rollout(network, state, actions, until_reward=negative)
+    assert len(penalty_cut) == until_penalty
 
 
 @SETTINGS
