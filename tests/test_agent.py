@@ -393,6 +393,43 @@ def test_aiming_takes_the_soonest_reward_past_the_horizon():
     assert rewards[-1][agent.network.rewards.index("gain")]
 
 
+def test_aiming_prefers_the_catch_that_hits_more_bricks_per_step():
+    """A paddle of three middle parts then three right ends, columns 0-5: the agent's plan
+    (five moves right) catches the ball on a middle part, which rises into the one target above
+    it at step 14; three moves catch it on a right end, and the diagonal rise passes two
+    targets, the first later (step 16). Over the aim's 30 steps that is twice the rate, so the
+    agent aims there, although the brick is not the soonest."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    attribute = CATCH_ATTRIBUTES.index
+    for part in ("p0", "p1", "p2"):
+        state[attribute(part)] = False
+    state[attribute("p1"), 9, 0:3] = True
+    state[attribute("p2"), 9, 3:6] = True
+    state[attribute("empty")] = ~state[[attribute("p1"), attribute("p2")]].any(axis=0)
+    state[attribute("t"), 0, 7] = False
+    state[attribute("t"), 3, 7] = True  # above the middle's rise
+    state[attribute("t"), 1, 13] = state[attribute("t"), 0, 14] = True  # on the right end's
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    plan = [right] * 5 + [noop] * 7
+
+    def rewarded_steps(actions):
+        _, rewards = agent.planner.imagine(state, actions + [noop] * (30 - len(actions)))
+        return [t for t, r in enumerate(rewards[:30], start=1) if r.any()]
+
+    assert rewarded_steps(plan) == [14]
+    assert rewarded_steps([right] * 3) == [16, 17]
+    assert agent.aim_plan(state, plan) == [right] * 3 + [noop] * 13
+
+
+def test_aiming_commits_to_the_plan_when_its_own_catch_is_the_best():
+    """The agent's plan already catches the ball on the middle (reward at step 17, past the
+    horizon) and no other catch hits faster: the plan itself comes back, up to its reward, so
+    that the agent keeps it rather than decide afresh halfway."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    assert agent.aim_plan(state, [right] * 4 + [noop] * 8) == [right] * 4 + [noop] * 13
+
+
 def test_aiming_refuses_a_catch_that_a_one_step_slip_would_lose():
     """With the paddle's middle and right end only, four moves right send the ball into the
     target, but five lose it: a one-step slip would, so that aim is refused and the agent keeps
@@ -447,11 +484,11 @@ def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon():
 
 def test_aiming_beyond_the_horizon_gets_the_reward_it_promises(learned_program):
     """A ball falling towards the paddle of Standard, its next brick out of the horizon's
-    reach: the agent aims — a plan to catch it where it flies soonest into a brick — and in
+    reach: the agent aims — a plan to catch it where it hits bricks fastest — and in
     the real deterministic game the brick is hit at the step the model promised, past the
     horizon; without aiming the agent plans no reward."""
     network = schemalang.compile_program(learned_program, vocabulary_of("standard"))
-    env, state = observe_env("standard", seed=1, steps=180, deterministic=True)
+    env, state = observe_env("standard", seed=2, steps=180, deterministic=True)
     plain = PlanningAgent(network, horizon=HORIZON, decision_budget=None)
     plain.act(state)
     assert plain.reward_due is None

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 
@@ -187,10 +188,17 @@ class PlanningAgent:
 
     def aim_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
-        and of the plans "one action k times (``AIM_MOVES``), then idle", the one whose first
-        reward or penalty within ``aim`` steps is the soonest positive reward, as a plan up to
-        that reward, provided moving once less or once more takes no penalty first; None if the
-        plan itself is as good or none gets there.
+        and of the plans "one action k times (``AIM_MOVES``), then idle", the one that hits
+        bricks fastest — the most rewarded steps per step over ``aim`` steps or up to the
+        first penalty (the paddle idle, the ball's return) — as a plan up to its first reward,
+        a move provided moving once less or once more takes no penalty before that reward;
+        None if none hits any.
+
+        The rate, not the soonest brick: a ball sent up slowly (|vy| 1) may meet its brick
+        a little sooner but takes twice as long to come back, and one sent into a side or a
+        corner may hit two. The plan itself, when it is the best, is returned too: committed
+        to its brick, it is kept while it still gets there, where a plan with no reward in
+        sight is decided afresh halfway and the new one may catch the ball elsewhere.
 
         Only tried where the actions matter soon: where the plan, idling and the longest moves,
         played for a horizon, meet different first rewards or penalties (a ball falling towards
@@ -199,19 +207,32 @@ class PlanningAgent:
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
 
+        def played(actions: list[int], limit: int, until: bool | np.ndarray) -> list[np.ndarray]:
+            """The rewards per step of ``actions`` then idling, up to ``limit`` steps."""
+            idle = [noop] * (limit - len(actions))
+            _, rewards = rollout(
+                self.network, state, actions + idle, firings.copy(), until_reward=until
+            )
+            return rewards
+
         def first_event(actions: list[int], limit: int) -> tuple[int, bool] | None:
             """(step, positive) of the first reward or penalty of ``actions`` then idling."""
-            _, rewards = rollout(
-                self.network,
-                state,
-                actions + [noop] * (limit - len(actions)),
-                firings.copy(),
-                until_reward=True,
-            )
+            rewards = played(actions, limit, True)
             if not rewards or not rewards[-1].any():
                 return None
             last = rewards[-1]
             return len(rewards), bool(last[self.positive].any() and not last[self.negative].any())
+
+        def hit_rate(actions: list[int]) -> tuple[Fraction, int] | None:
+            """(rewarded steps per step, the first one) of ``actions`` then idling, up to the
+            first penalty or ``aim`` steps; None if no step is rewarded."""
+            rewards = played(actions, self.aim, self.negative)
+            hits = [
+                t
+                for t, r in enumerate(rewards, start=1)
+                if r[self.positive].any() and not r[self.negative].any()
+            ]
+            return (Fraction(len(hits), len(rewards)), hits[0]) if hits else None
 
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
         base = first_event(plan, max(self.aim, horizon))
@@ -225,18 +246,17 @@ class PlanningAgent:
             near = [[action] * (k - 1), [action] * (k + 1)] if k else [[a] for a in moves]
             return all(not (event := first_event(n, step)) or event[1] for n in near)
 
-        best = base[0] if base and base[1] and base[0] <= self.aim else self.aim + 1
-        chosen = None
-        candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
-        for action, k in candidates:
-            if k >= best - 1:
-                continue
-            event = first_event([action] * k, best - 1)
-            if event and event[1] and robust(action, k, event[0]):
-                best, chosen = event[0], [action] * k
-        if chosen is None:
-            return None
-        return chosen + [noop] * (best - len(chosen))
+        planned = hit_rate(plan)
+        best, chosen = (planned[0] if planned else Fraction(0)), None
+        for action, k in [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]:
+            aimed = hit_rate([action] * k)
+            if aimed and aimed[0] > best and robust(action, k, aimed[1]):
+                best, chosen, first = aimed[0], [action] * k, aimed[1]
+        if chosen is None:  # the plan's own catch is the best: kept, up to its brick
+            if planned is None:
+                return None
+            chosen, first = plan, planned[1]
+        return (chosen + [noop] * first)[:first]
 
     @property
     def _noop(self) -> int:
