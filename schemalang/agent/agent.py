@@ -62,7 +62,7 @@ class PlanningAgent:
         the same seed plays the same game on any machine under any load; with ``wall_clock``
         it is in seconds of elapsed time instead (None: no budget). With ``aim`` (steps, 0:
         off), a plan that reaches no reward within the horizon is replaced by a simple one
-        that the network foresees reaching one sooner, within ``aim`` steps (:meth:`aim_plan`).
+        that the network foresees hitting bricks faster over ``aim`` steps (:meth:`aim_plan`).
         ``vanishing``: attributes whose disappearing unrewarded from the network's imagination
         the planner keeps to the fewest steps, second to penalties (the network does not know
         what the ball does there, so a plan that leads it there may lose it). Only the

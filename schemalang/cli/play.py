@@ -54,7 +54,7 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         default=AIM,
         metavar="STEPS",
         help="with no reward within the horizon, pick the simple plan (one move k times, then "
-        f"idle) that the model foresees reaching one soonest, up to STEPS ahead; 0: off "
+        f"idle) that the model foresees hitting bricks fastest, over STEPS steps; 0: off "
         f"(default {AIM})",
     )
     add_vanishing_argument(parser, ",".join(VANISHING))
