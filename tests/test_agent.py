@@ -264,7 +264,13 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
         variants=("standard", "half-negative"),
         horizon=20,
     )
-    results = run_protocol(protocol, tmp_path, models=[EXAMPLE], negative_models=[EXAMPLE])
+    results = run_protocol(
+        protocol, tmp_path, models=[EXAMPLE], negative_models=[EXAMPLE], workers=2
+    )
+    alone = run_protocol(
+        protocol, tmp_path / "alone", models=[EXAMPLE], negative_models=[EXAMPLE], workers=1
+    )
+    assert (results.scores, results.baselines) == (alone.scores, alone.baselines)
     table = (tmp_path / "results.md").read_text()
     assert "| standard |" in table and "36.33" in table and "| half-negative |" in table
     assert table.startswith("Models given: ")

@@ -12,9 +12,12 @@ resumes where it stopped (and ``models`` skips training altogether).
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import statistics
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -93,10 +96,10 @@ class Results:
         return statistics.fmean(per_seed), statistics.pstdev(per_seed)
 
 
-def _learn(env: str, frames: int, seed: int, policy: str, path: Path, log) -> Path:
+def _learn(env: str, frames: int, seed: int, policy: str, path: Path, log, workers: int) -> Path:
     if not path.exists():  # a finished model is kept: re-running resumes here
         job = LearnJob(env, frames, seed, policy, deterministic=True)
-        run_learn(job, path, resume=True, log=lambda *a: None)
+        run_learn(job, path, resume=True, workers=workers, log=lambda *a: None)
         log(f"learned {path.name}")
     return path
 
@@ -105,23 +108,46 @@ def _network(model: Path, variant: str):
     return schemalang.compile_program(schemalang.load(model), vocabulary_of(variant))
 
 
-def _play(protocol: Protocol, model: Path, variant: str, seed: int) -> tuple[list[float], float]:
-    network = _network(model, variant)
-    scores, frames, seconds = [], 0, 0.0
-    for k in range(protocol.episodes):
-        episode = play_episode(
-            network,
-            variant,
-            1000 * seed + k,
-            max_frames=protocol.episode_frames(variant),
-            horizon=protocol.horizon,
-            decision_budget=protocol.decision_budget,
-            aim=protocol.aim,
-            vanishing=protocol.vanishing,
-        )
-        scores.append(episode.score)
-        frames, seconds = frames + episode.frames, seconds + episode.wall_time
-    return scores, frames / seconds if seconds else 0.0
+@dataclass(frozen=True)
+class Game:
+    """One episode the protocol plays: by the agent with ``model``, or by a baseline."""
+
+    player: str  # "agent", "random" or "oracle"
+    variant: str
+    seed: int
+    model: Path | None = None
+
+
+def play_game(protocol: Protocol, game: Game) -> tuple[float, int, float]:
+    """(score, frames, seconds) of one game."""
+    frames = protocol.episode_frames(game.variant)
+    if game.player != "agent":
+        start = time.perf_counter()
+        score = baseline_episode(game.variant, game.seed, frames, game.player, protocol.horizon)
+        return score, frames, time.perf_counter() - start
+    episode = play_episode(
+        _network(game.model, game.variant),
+        game.variant,
+        game.seed,
+        max_frames=frames,
+        horizon=protocol.horizon,
+        decision_budget=protocol.decision_budget,
+        aim=protocol.aim,
+        vanishing=protocol.vanishing,
+    )
+    return episode.score, episode.frames, episode.wall_time
+
+
+def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
+    """The results of ``games`` in order, as they come, played by ``workers`` processes at a
+    time (0: one per core). Decision budgets count work, so they do not depend on it."""
+    workers = workers or os.cpu_count() or 1
+    if workers == 1 or len(games) < 2:
+        yield from (play_game(protocol, game) for game in games)
+        return
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(min(workers, len(games)), mp_context=context) as pool:
+        yield from pool.map(play_game, [protocol] * len(games), games)
 
 
 def baseline_episode(variant: str, seed: int, max_frames: int, agent: str, horizon: int) -> float:
@@ -147,14 +173,18 @@ def run_protocol(
     models: list[Path] | None = None,
     negative_models: list[Path] | None = None,
     log: Callable[[str], None] = lambda message: None,
+    workers: int = 0,
 ) -> Results:
-    """Run the protocol into ``out`` (models, results.json, results.md, curve.png)."""
+    """Run the protocol into ``out`` (models, results.json, results.md, curve.png); the games
+    are played by ``workers`` processes at a time (0: one per core), with the same results."""
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     results = Results(protocol=asdict(protocol), trained=not models)
     seeds = range(protocol.train_seeds)
     mini = models or [
-        _learn("mini", protocol.frames, s, protocol.policy, out / f"mini-seed{s}.schema", log)
+        _learn(
+            "mini", protocol.frames, s, protocol.policy, out / f"mini-seed{s}.schema", log, workers
+        )
         for s in seeds
     ]
     results.seconds["train_mini"] = time.perf_counter() - started
@@ -168,44 +198,62 @@ def run_protocol(
                 protocol.policy,
                 out / f"random-negative-seed{s}.schema",
                 log,
+                workers,
             )
             for s in seeds
         ]
         if wants_negative
         else []
     )
-    results.models = {"mini": [str(m) for m in mini], "random-negative": [str(m) for m in negative]}
-    results.seconds["train"] = time.perf_counter() - started
-    for variant in protocol.variants:
-        chosen = negative if variant == NEGATIVE else mini
-        results.scores[variant] = []
-        for seed, model in enumerate(chosen):
-            scores, fps = _play(protocol, model, variant, seed)
-            results.scores[variant].append(scores)
-            results.frames_per_second.append(fps)
-            log(f"{variant} seed {seed}: {scores}")
-    results.seconds["play"] = time.perf_counter() - started - results.seconds["train"]
-    if protocol.baselines:
-        for variant in protocol.variants:
-            frames = protocol.episode_frames(variant)
-            results.baselines[variant] = {
-                agent: [
-                    baseline_episode(variant, 1000 + k, frames, agent, protocol.horizon)
-                    for k in range(protocol.episodes)
-                ]
-                for agent in ("random", "oracle")
-            }
-            log(f"{variant} baselines: {results.baselines[variant]}")
+    curve = []
     if not models:
         for fraction in protocol.curve_points:
             frames = max(1000, int(protocol.frames * fraction))
             path = (
                 mini[0]
                 if frames == protocol.frames
-                else _learn("mini", frames, 0, protocol.policy, out / f"mini-{frames}.schema", log)
+                else _learn(
+                    "mini", frames, 0, protocol.policy, out / f"mini-{frames}.schema", log, workers
+                )
             )
-            scores, _ = _play(protocol, path, "mini", 0)
-            results.curve.append((frames, statistics.fmean(scores)))
+            curve.append((frames, path))
+    results.models = {"mini": [str(m) for m in mini], "random-negative": [str(m) for m in negative]}
+    results.seconds["train"] = time.perf_counter() - started
+
+    # every game at once, so that all the cores play: (what it counts for, the game)
+    games: list[tuple[tuple, Game]] = []
+    for variant in protocol.variants:
+        for seed, model in enumerate(negative if variant == NEGATIVE else mini):
+            for k in range(protocol.episodes):
+                games.append(
+                    (("agent", variant, seed), Game("agent", variant, 1000 * seed + k, model))
+                )
+    if protocol.baselines:
+        for variant in protocol.variants:
+            for player in ("random", "oracle"):
+                for k in range(protocol.episodes):
+                    games.append(((player, variant), Game(player, variant, 1000 + k)))
+    for frames, path in curve:
+        for k in range(protocol.episodes):
+            games.append((("curve", frames), Game("agent", "mini", k, path)))
+    played: dict[tuple, list[tuple[float, int, float]]] = {}
+    stream = play_games(protocol, [game for _, game in games], workers)
+    for (key, _), outcome in zip(games, stream, strict=True):
+        played.setdefault(key, []).append(outcome)
+        if len(played[key]) == protocol.episodes:
+            log(f"{' '.join(map(str, key))}: {[score for score, _, _ in played[key]]}")
+    for key, outcomes in played.items():
+        scores = [score for score, _, _ in outcomes]
+        if key[0] == "agent":
+            _, variant, seed = key
+            results.scores.setdefault(variant, []).append(scores)
+            seconds = sum(s for _, _, s in outcomes)
+            results.frames_per_second.append(sum(f for _, f, _ in outcomes) / seconds)
+        elif key[0] == "curve":
+            results.curve.append((key[1], statistics.fmean(scores)))
+        else:
+            results.baselines.setdefault(key[1], {})[key[0]] = scores
+    results.seconds["play"] = time.perf_counter() - started - results.seconds["train"]
     results.seconds["total"] = time.perf_counter() - started
     write_results(results, out)
     return results

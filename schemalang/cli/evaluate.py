@@ -41,6 +41,13 @@ def register(subparsers) -> None:
         "--negative-models", nargs="+", type=Path, help="trained RandomNegative models"
     )
     parser.add_argument("--no-baselines", action="store_true", help="skip random and oracle")
+    parser.add_argument(
+        "--workers",
+        type=nonnegative_int,
+        default=0,
+        help="games played at a time, and learning processes (0: one per core); the same "
+        "results for any number",
+    )
     parser.add_argument("-o", "--output", type=Path, default=Path("eval-results"), help="folder")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.set_defaults(func=run)
@@ -78,6 +85,7 @@ def run(args: argparse.Namespace) -> int:
         models=args.models,
         negative_models=args.negative_models,
         log=lambda message: print(f"eval: {message}", file=sys.stderr, flush=True),
+        workers=args.workers,
     )
     if args.json:
         emit_json(dataclasses.asdict(results))
