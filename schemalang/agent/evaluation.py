@@ -123,8 +123,10 @@ def play_game(protocol: Protocol, game: Game) -> tuple[float, int, float]:
     frames = protocol.episode_frames(game.variant)
     if game.player != "agent":
         start = time.perf_counter()
-        score = baseline_episode(game.variant, game.seed, frames, game.player, protocol.horizon)
-        return score, frames, time.perf_counter() - start
+        score, played = baseline_episode(
+            game.variant, game.seed, frames, game.player, protocol.horizon
+        )
+        return score, played, time.perf_counter() - start
     episode = play_episode(
         _network(game.model, game.variant),
         game.variant,
@@ -150,21 +152,24 @@ def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
         yield from pool.map(play_game, [protocol] * len(games), games)
 
 
-def baseline_episode(variant: str, seed: int, max_frames: int, agent: str, horizon: int) -> float:
-    """One episode of the ``random`` policy or the ``oracle`` planner on the true engine."""
+def baseline_episode(
+    variant: str, seed: int, max_frames: int, agent: str, horizon: int
+) -> tuple[float, int]:
+    """(score, frames) of one episode of the ``random`` policy or the ``oracle`` planner on
+    the true engine."""
     env = make(resolve(variant).short, max_episode_steps=max_frames)
     env.reset(seed=seed)
     engine = env.unwrapped.engine
     rng = np.random.default_rng(seed)
     oracle = OracleAgent(horizon, seed) if agent == "oracle" else None
-    score, done = 0.0, False
+    score, frames, done = 0.0, 0, False
     while not done:
         action = oracle.act(engine) if oracle else int(rng.integers(3))
         _, reward, terminated, truncated, _ = env.step(action)
-        score += reward
+        score, frames = score + reward, frames + 1
         done = terminated or truncated
     env.close()
-    return score
+    return score, frames
 
 
 def run_protocol(
