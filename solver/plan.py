@@ -511,17 +511,22 @@ class Problem:
         )
 
     def avoid_earliest_penalties(self, timeout: Budget = None) -> PlanResult:
-        """No reward wanted: go through the possible penalties in time order, taking those no
-        plan avoids, and stop at the first one that can be avoided (the paper's "backtrack from
-        the earliest predicted negative reward"); later ones are the next decision's."""
+        """No reward wanted: the paper's "backtrack from the earliest predicted negative
+        reward". The prediction is idling's: going through the possible penalties in time
+        order, those idling avoids are kept avoided, those no plan avoids are taken, and the
+        first one idling takes that some plan avoids is backtracked from; later ones are the
+        next decision's.
+
+        Not the earliest *possible* penalty: one that only some odd plan could cause (a
+        raised paddle moved into the ball's path some steps ahead) is avoided by idling, and
+        stopping there left the ball that idling does lose, ten steps later, to a decision
+        twenty steps on, with no time left to reach it."""
         return self._avoid_earliest(self._deadline(timeout))
 
     def _avoid_earliest(self, deadline: _Deadline) -> PlanResult:
         unavoidable, kept = [], []
         complete, span = True, self.horizon
-        answer = self.sat.solve([], **deadline.solver_limits())
-        if not answer:  # None: out of time; False cannot happen (some action sequence exists)
-            return self._finish(PlanResult(Status.TIMEOUT))
+        idle = (self.network.actions[self._idle_action],) * self.horizon
         for t in range(1, self.horizon + 1):
             if self._reach(t, deadline) < t:
                 span, complete = t - 1, not self.unrolled.out_of_time
@@ -531,45 +536,33 @@ class Problem:
                 unavoidable.append(t)
             if p <= 0:
                 continue
-            happens = self.sat.solve([*kept, p], **self._happens_limits(deadline))
-            if happens is None and deadline.left() == 0:
+            if not self._played_takes(idle[:t], p):
+                kept.append(-p)  # avoided by idling, which every earlier choice allows
+                continue
+            answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
+            if answer is False:
+                kept.append(p)  # taken by every plan that keeps the earlier choices
+                continue
+            if answer is None:
                 complete, span = False, t - 1
                 break
-            if happens is False:  # the forward pass was too optimistic: no plan takes it
-                continue
-            # None: the probe's cap cut it; the penalty is then treated as one a plan may
-            # take (avoiding it costs nothing if none does), and the scan ends here
-            complete = complete and happens is not None
-            answer = self._solve_trying(
-                [*kept, -p], [("noop",) * t] if self._can_idle else [], deadline.solver_limits()
-            )
-            if answer is None:
-                complete = False
-            # slack only for a penalty known to be possible: where it is in doubt, finding
-            # the step that decides it asks the same hard question again
-            slack = happens is True
-            if answer and self.vanishing:
+            if self.vanishing:
                 complete = self._fewest_vanishings(
                     [*kept, -p],
                     t,
                     deadline,
-                    (lambda held, p=p, t=t: self._with_slack([*kept, *held], p, t, deadline))
-                    if slack
-                    else None,
+                    lambda held, p=p, t=t: self._with_slack([*kept, *held], p, t, deadline),
                 )
-            elif answer and slack:
+            else:
                 self._with_slack(kept, p, t, deadline)
-            if answer is not False:
-                span = t if answer else t - 1
-                break
-            kept.append(p)  # taken by every plan that keeps the earlier choices
-        else:  # no penalty left to avoid: the fewest vanishings over the horizon
-            if not self.sat.has_model:  # a model that keeps the choices made
-                self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
+            span = t
+            break
+        else:  # idling avoids every penalty it can: idling, or the fewest vanishings
+            self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
             if self.vanishing:
                 complete = self._fewest_vanishings(kept, span, deadline)
         if not self.sat.has_model:  # take a model that keeps the choices made
-            self.sat.solve(kept, None)  # satisfiable: it only repeats forced penalties
+            self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
         actions = self._actions(len(self.unrolled.steps))
         return self._finish(
             PlanResult(
@@ -582,6 +575,15 @@ class Problem:
                 vanishings=self._imagined_vanishings(actions, span),
             )
         )
+
+    def _played_takes(self, actions: Sequence[str], penalty: int) -> bool:
+        """Whether playing ``actions`` (up to the penalty's step) takes ``penalty``: with the
+        actions given, unit propagation decides the world."""
+        trial = [*self._action_literals(actions), penalty]
+        answer = self.sat.propagates(trial)
+        if answer is None:  # a backend that cannot propagate alone: the same, by a solve
+            answer = self.sat.solve(trial, None)
+        return bool(answer)
 
     def _fewest_vanishings(
         self,
@@ -665,10 +667,7 @@ class Problem:
     SLACK = (8, 4)  # idle steps tried before a penalty decided at its own step, most first
     # the most work one slack attempt may take (~0.12 nominal s): slack is a preference, and
     # the rare attempt that needs more (8M propagations, half a second, in one of 90 scenes)
-    # is not worth a decision's time. Under a budget, "can this penalty happen at all" gets
-    # the same cap: a "no" can be a long proof (a MiddleWall frame: 46k conflicts, 186M
-    # propagations in CaDiCaL, out of Glucose's reach in 120M), and "maybe" costs only a
-    # scan that stops at that penalty.
+    # is not worth a decision's time.
     SLACK_PROPAGATIONS = 3_000_000
 
     def _with_slack(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> None:
@@ -712,6 +711,11 @@ class Problem:
     def _can_idle(self) -> bool:
         return "noop" in self.network.actions
 
+    @property
+    def _idle_action(self) -> int:
+        """The action that stands for doing nothing: noop, else the first one."""
+        return self.network.actions.index("noop") if self._can_idle else 0
+
     def _action_literals(self, actions: Sequence[str]) -> list[int]:
         """Solver literals that fix the first ``len(actions)`` steps' actions."""
         index = self.network.actions.index
@@ -734,11 +738,6 @@ class Problem:
             if self.sat.solve(trial, **_capped(limits, self.CANDIDATE_PROPAGATIONS)):
                 return True
         return self.sat.solve(assumptions, **limits)
-
-    def _happens_limits(self, deadline: _Deadline) -> dict:
-        """The limits of asking whether a penalty can happen: capped as a slack attempt when
-        the decision has a budget (an unbudgeted query answers exactly)."""
-        return deadline.solver_limits() if deadline.end is None else self._slack_limits(deadline)
 
     def _decisive_step(self, kept: list[int], penalty: int, t: int, deadline: _Deadline) -> int:
         """The fewest first actions of the plan in hand after which no continuation takes the

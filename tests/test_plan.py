@@ -339,13 +339,15 @@ def test_fewest_penalties_keeping_the_reward_equals_brute_force(case, vanishing)
                 if pos and pos[0] <= k and len([t for t in neg if t <= k]) == best
             ]
         else:
-            # take the penalties no plan avoids, in time order, until one can be avoided
+            # in time order: keep avoided the penalties idling avoids, take those no plan
+            # avoids, and stop at the first one idling takes that some plan avoids
             alive, considered = runs, horizon
+            idling = next(neg for actions, _, neg in runs if set(actions) == {"noop"})
             for t in range(1, horizon + 1):
-                if not any(t in neg for _, _, neg in alive):
-                    continue
                 avoiding = [run for run in alive if t not in run[2]]
-                if avoiding:
+                if t not in idling:
+                    alive = avoiding  # idling is one of them
+                elif avoiding:
                     alive, considered = avoiding, t
                     break
             assert result.status is Status.UNREACHABLE and result.considered == considered
@@ -396,20 +398,38 @@ def test_a_penalty_the_forward_pass_allows_but_no_plan_takes_ends_the_scan_clean
     assert len(result.actions) == 2 and result.penalties == () and result.unavoidable == ()
 
 
-def test_a_penalty_probe_cut_by_its_cap_ends_the_scan_at_that_penalty(monkeypatch):
-    """Under a budget, "can this penalty happen" is capped (a "no" can be a long proof): cut,
-    the penalty is avoided as if a plan could take it, and the answer says the scan stopped
-    there; without a budget the scan is exact."""
+def test_a_penalty_idling_avoids_costs_no_search_and_the_scan_goes_on(monkeypatch):
+    """A penalty the forward pass allows and idling avoids (the phantom, and in a game a
+    raised paddle moved into the ball's path) is settled by propagation alone, with no probe
+    of whether some plan takes it (a "no" can be a long proof; a capped "maybe" stopped the
+    scan there): the scan covers the whole horizon and the plan idles."""
     network, state = phantom_penalty_world()
     monkeypatch.setattr(Problem, "SLACK_PROPAGATIONS", 0)
-    slack_for = []  # no slack for a penalty in doubt: its decisive step is the same question
-    monkeypatch.setattr(Problem, "_with_slack", lambda self, kept, p, t, d: slack_for.append(t))
-    exact = Planner(network, horizon=3).decide(state)  # the phantom penalty is at t=2
-    assert exact.considered == 3 and exact.complete
-    slack_for.clear()
     cut = Planner(network, horizon=3).decide(state, timeout=WorkBudget(1.0))
-    assert cut.considered == 2 and not cut.complete
-    assert len(cut.actions) == 3 and cut.penalties == () and slack_for == []
+    assert cut.considered == 3 and cut.complete
+    assert cut.actions == ("noop",) * 3 and cut.penalties == ()
+
+
+def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
+    """A mark rides right from cell 0 and falls off the end at step 6, a penalty, unless a
+    `left` drops it quietly first; a `right` while it rides is a penalty at once. The
+    earliest possible penalty (step 1, a `right`) is one idling avoids: the plan must still
+    look on and avoid the fall, which idling takes."""
+    program = (
+        "attribute m, wall\naction noop, left, right\nreward pain = -1\noutside wall\n"
+        "schema rides: m@(-1,0) & noop -> m\nschema rides_on: m@(-1,0) & right -> m\n"
+        "schema leaves: m -> not m\nschema jolts: m & right -> reward pain\n"
+        "schema falls: m & wall@(1,0) -> reward pain\n"
+    )
+    network = compile_program(parse(program), ["m", "wall"])
+    state = np.zeros((2, 1, 6), dtype=bool)
+    state[0, 0, 0] = True
+    _, _, idling = rollout(network, state, ["noop"] * 8)
+    assert idling == [6]
+    result = Planner(network, horizon=8).decide(state)
+    assert result.status is Status.UNREACHABLE and result.penalties == ()
+    _, _, neg = rollout(network, state, result.actions)
+    assert neg == [] and "left" in result.actions[:5]
 
 
 def test_a_finished_problem_is_freed_without_the_garbage_collector():
