@@ -202,7 +202,10 @@ class PlanningAgent:
 
         Only tried where the actions matter soon: where the plan, idling and the longest moves,
         played for a horizon, meet different first rewards or penalties (a ball falling towards
-        the paddle, not one rising towards the bricks)."""
+        the paddle, not one rising towards the bricks), or, where none of them meets any within
+        the horizon, played for the aim: a ball falling from afar towards a raised paddle has
+        its catch decided some 20 steps before the floor, where the penalty comes into the
+        horizon, and the paddle may need 40 steps to get there."""
         firings = self._tracker.at(state)
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
@@ -235,9 +238,17 @@ class PlanningAgent:
             return (Fraction(len(hits), len(rewards)), hits[0]) if hits else None
 
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
-        base = first_event(plan, max(self.aim, horizon))
-        probes = {first_event([a] * longest, horizon) for a in [noop, *moves]}
-        if len(probes | {base if base and base[0] <= horizon else None}) == 1:
+        reach = max(self.aim, horizon)
+        base = first_event(plan, reach)
+
+        def matters(limit: int) -> bool:
+            """Whether the plan, idling and the longest moves meet different first events
+            within ``limit`` steps."""
+            probes = {first_event([a] * longest, limit) for a in [noop, *moves]}
+            return len(probes | {base if base and base[0] <= limit else None}) > 1
+
+        soon = base is not None and base[0] <= horizon  # the same event soon, whatever is done
+        if not matters(horizon) and (soon or not matters(reach)):
             return None
 
         def robust(action: int, k: int, step: int) -> bool:
