@@ -427,6 +427,37 @@ def test_aiming_prefers_the_catch_that_hits_more_bricks_per_step():
     assert agent.aim_plan(state, plan) == [right] * 3 + [noop] * 13
 
 
+def test_aiming_looks_past_a_horizon_in_which_nothing_happens():
+    """With a horizon of 6 the fall (step 10) is out of sight and no action meets any event
+    within it, but beyond it the plan (a catch on the right end, no reward) and idling (the
+    fall) part: the agent aims as it does with the fall in sight."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
+    agent.AIM_MOVES = (1, 2, 3, 4, 5, 6)  # the longest probe no longer than the horizon
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    assert agent.aim_plan(state, [right] * 3 + [noop] * 3) == [right] * 4 + [noop] * 13
+
+
+def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
+    """No target anywhere, the paddle's middle under the ball: the plan (six moves left, safe
+    within the horizon of 6) loses the ball at step 10, idling catches it. No plan hits
+    anything, so the aim is the plan that keeps the ball: idling, up to step 10 (a one-step
+    move either way still catches)."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
+    attribute = CATCH_ATTRIBUTES.index
+    state[attribute("t")] = False
+    for part in ("p0", "p1", "p2"):
+        state[attribute(part)] = False
+    for col, part in enumerate(("p0", "p1", "p2"), start=6):
+        state[attribute(part), 9, col] = True
+    state[attribute("empty")] = ~state[[attribute(p) for p in ("p0", "p1", "p2")]].any(axis=0)
+    left, noop = agent.network.actions.index("left"), agent.network.actions.index("noop")
+    _, rewards = agent.planner.imagine(state, [left] * 6 + [noop] * 6)
+    assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [10]  # the fall
+    assert agent.aim_plan(state, [left] * 6) == [noop] * 10
+
+
 def test_aiming_commits_to_the_plan_when_its_own_catch_is_the_best():
     """The agent's plan already catches the ball on the middle (reward at step 17, past the
     horizon) and no other catch hits faster: the plan itself comes back, up to its reward, so

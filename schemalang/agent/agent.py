@@ -191,8 +191,11 @@ class PlanningAgent:
         and of the plans "one action k times (``AIM_MOVES``), then idle", the one that hits
         bricks fastest — the most rewarded steps per step over ``aim`` steps or up to the
         first penalty (the paddle idle, the ball's return) — as a plan up to its first reward,
-        a move provided moving once less or once more takes no penalty before that reward;
-        None if none hits any.
+        a move provided moving once less or once more takes no penalty before that reward.
+        If none hits any but the plan loses the ball beyond the horizon, the move that keeps it
+        longest, up to where the plan loses it (the network may lose the ball from its
+        imagination after a catch it has no bounce for, and a ball kept is worth more than
+        none); else None.
 
         The rate, not the soonest brick: a ball sent up slowly (|vy| 1) may meet its brick
         a little sooner but takes twice as long to come back, and one sent into a side or a
@@ -226,16 +229,18 @@ class PlanningAgent:
             last = rewards[-1]
             return len(rewards), bool(last[self.positive].any() and not last[self.negative].any())
 
-        def hit_rate(actions: list[int]) -> tuple[Fraction, int] | None:
-            """(rewarded steps per step, the first one) of ``actions`` then idling, up to the
-            first penalty or ``aim`` steps; None if no step is rewarded."""
+        def outcome(actions: list[int]) -> tuple[tuple[Fraction, int] | None, int | None]:
+            """Of ``actions`` then idling, up to the first penalty or ``aim`` steps: (rewarded
+            steps per step, the first one), None if no step is rewarded; and the penalty's
+            step, None if none is taken."""
             rewards = played(actions, self.aim, self.negative)
             hits = [
                 t
                 for t, r in enumerate(rewards, start=1)
                 if r[self.positive].any() and not r[self.negative].any()
             ]
-            return (Fraction(len(hits), len(rewards)), hits[0]) if hits else None
+            penalty = len(rewards) if rewards and rewards[-1][self.negative].any() else None
+            return ((Fraction(len(hits), len(rewards)), hits[0]) if hits else None), penalty
 
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
         reach = max(self.aim, horizon)
@@ -257,16 +262,26 @@ class PlanningAgent:
             near = [[action] * (k - 1), [action] * (k + 1)] if k else [[a] for a in moves]
             return all(not (event := first_event(n, step)) or event[1] for n in near)
 
-        planned = hit_rate(plan)
+        planned, lost = outcome(plan)
+        candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
+        outcomes = [outcome([action] * k) for action, k in candidates]
         best, chosen = (planned[0] if planned else Fraction(0)), None
-        for action, k in [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]:
-            aimed = hit_rate([action] * k)
+        for (action, k), (aimed, _) in zip(candidates, outcomes, strict=True):
             if aimed and aimed[0] > best and robust(action, k, aimed[1]):
                 best, chosen, first = aimed[0], [action] * k, aimed[1]
-        if chosen is None:  # the plan's own catch is the best: kept, up to its brick
-            if planned is None:
-                return None
+        if chosen is None and planned is not None:  # the plan's own catch is the best: kept
             chosen, first = plan, planned[1]
+        if chosen is None and lost is not None:
+            # nothing hits a brick (the network may lose the ball after the catch, where it
+            # knows no bounce), but the plan loses the ball beyond the horizon: the move that
+            # keeps it longest, up to the step the plan would lose it at
+            latest = lost
+            for (action, k), (_, penalty) in zip(candidates, outcomes, strict=True):
+                survives = self.aim + 1 if penalty is None else penalty
+                if survives > latest and robust(action, k, lost + 1):
+                    latest, chosen, first = survives, [action] * k, lost
+        if chosen is None:
+            return None
         return (chosen + [noop] * first)[:first]
 
     @property
