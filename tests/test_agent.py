@@ -458,6 +458,41 @@ def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
     assert agent.aim_plan(state, [left] * 6) == [noop] * 10
 
 
+SLIDE = """attribute paddle, wall
+action noop, left, right
+reward pain = -1
+outside wall
+schema to_right: paddle@(-1,0) & right -> paddle
+schema to_left: paddle@(1,0) & left -> paddle
+schema off_right: paddle & right -> not paddle
+schema off_left: paddle & left -> not paddle
+"""
+
+
+def slide_world(program: str = SLIDE) -> tuple[PlanningAgent, np.ndarray]:
+    """A 3-cell paddle at columns 0-2 of a 1 x 15 world; it slides a cell per move."""
+    network = schemalang.compile_program(schemalang.parse(program), ["paddle", "wall"])
+    state = np.zeros((2, 1, 15), dtype=bool)
+    state[0, 0, 0:3] = True
+    return PlanningAgent(network, horizon=10, decision_budget=None), state
+
+
+def test_with_a_ball_lost_for_certain_the_paddle_goes_to_the_middle():
+    """The ball respawns near the middle, out of the network's sight: six moves right bring
+    the paddle's centre from column 1 to 7 (the world's middle, 7.5), then it idles."""
+    agent, state = slide_world()
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    assert agent.centre_plan(state, [noop] * 10) == [right] * 6 + [noop] * 4
+    state[0, 0, 0:3], state[0, 0, 6:9] = False, True  # already there
+    assert agent.centre_plan(state, [noop] * 10) is None
+
+
+def test_the_paddle_does_not_go_to_the_middle_at_the_cost_of_a_penalty():
+    agent, state = slide_world(SLIDE + "schema jolt: paddle & right -> reward pain\n")
+    noop = agent.network.actions.index("noop")
+    assert agent.centre_plan(state, [noop] * 10) is None
+
+
 def test_aiming_commits_to_the_plan_when_its_own_catch_is_the_best():
     """The agent's plan already catches the ball on the middle (reward at step 17, past the
     horizon) and no other catch hits faster: the plan itself comes back, up to its reward, so

@@ -172,6 +172,8 @@ class PlanningAgent:
             aimed = self.aim_plan(state, plan)
             if aimed is not None:
                 plan, self._goal_step = aimed, len(aimed)
+        if self._goal_step is None and result.unavoidable:
+            plan = self.centre_plan(state, plan) or plan
         states, rewards = self._imagine(state, plan)
         self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
         self._replan_in = None
@@ -283,6 +285,45 @@ class PlanningAgent:
         if chosen is None:
             return None
         return (chosen + [noop] * first)[:first]
+
+    def centre_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
+        """With a ball lost for certain and nothing to aim at: the plan that moves the paddle
+        to the middle and idles, if it takes no more penalties than ``plan`` within the
+        horizon. The ball respawns near the middle, 40 px above the floor, out of the
+        network's sight (a random draw); from the side of the screen it is out of reach again
+        (Standard, 2026-12-21: two of a game's three balls). None where the paddle is there
+        already, the network has no paddle or no left and right, or the move costs a penalty."""
+        names = self.network.actions
+        paddle = [i for i, a in enumerate(self.network.attributes) if a.startswith("paddle")]
+        if not paddle or not {"left", "right"} <= set(names):
+            return None
+        target = state.shape[-1] / 2
+
+        def centre(s: np.ndarray) -> float | None:
+            cols = np.flatnonzero(s[paddle].any(axis=(0, 1)))
+            return (cols[0] + cols[-1]) / 2 if cols.size else None
+
+        now = centre(state)
+        if now is None or abs(now - target) <= 2:
+            return None
+        move = names.index("right" if now < target else "left")
+        states, _ = self._imagine(state, [move] * max(self.AIM_MOVES))
+        for steps in range(1, len(states)):
+            there = centre(states[steps])
+            if there is None:  # the network loses the paddle: it cannot say where it goes
+                return None
+            if abs(there - target) <= 1 or (there - target) * (now - target) < 0:
+                break
+        else:
+            return None
+        horizon = self.planner.horizon
+        centred = [move] * steps + [self._noop] * max(0, horizon - steps)
+
+        def penalties(actions: list[int]) -> int:
+            _, rewards = self._imagine(state, actions)
+            return sum(bool(r[self.negative].any()) for r in rewards[:horizon])
+
+        return centred if penalties(centred) <= penalties(plan) else None
 
     @property
     def _noop(self) -> int:
