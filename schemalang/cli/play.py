@@ -54,8 +54,8 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
         default=AIM,
         metavar="STEPS",
         help="with no reward within the horizon, pick the simple plan (one move k times, then "
-        f"idle) that the model foresees hitting bricks fastest, over STEPS steps; 0: off "
-        f"(default {AIM})",
+        "idle) that the model foresees hitting bricks fastest (none hitting: keeping the ball "
+        f"longest), over STEPS steps; 0: off (default {AIM})",
     )
     add_vanishing_argument(parser, ",".join(VANISHING))
     parser.add_argument(
