@@ -1,6 +1,7 @@
 """The built wheel holds the whole namespace and the grammar (packaging cannot silently break)."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,16 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def installed_wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
+    # from a clean copy: setuptools reuses a checkout's build/ folder, which may still hold
+    # modules the package list leaves out
+    source = tmp_path_factory.mktemp("source") / "schemalang"
+    shutil.copytree(
+        ROOT,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git", "build", "dist", "*.egg-info", ".venv", "__pycache__", "*_cache", "*.ckpt"
+        ),
+    )
     subprocess.run(
         [
             sys.executable,
@@ -25,7 +36,7 @@ def installed_wheel(tmp_path_factory) -> Path:
             "--no-build-isolation",
             "-w",
             str(out),
-            str(ROOT),
+            str(source),
         ],
         check=True,
         capture_output=True,
@@ -94,3 +105,25 @@ def test_wheel_runs_the_cli(installed_wheel, tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("schemalang ")
+
+
+def test_wheel_holds_every_module_of_the_source_tree(installed_wheel):
+    """A subpackage missing from pyproject's list works in an editable install and is absent
+    from a wheel (the agent and the variations were, until 2026-12-21)."""
+    sources = {
+        "schemalang": ROOT / "schemalang",
+        "schemalang/solver": ROOT / "solver",
+        "schemalang/envs": ROOT / "envs",
+        "schemalang/grammar": ROOT / "grammar",
+    }
+    expected = {
+        f"{package}/{path.relative_to(folder).as_posix()}"
+        for package, folder in sources.items()
+        for path in folder.rglob("*.py")
+        if "__pycache__" not in path.parts
+    }
+    installed = {
+        path.relative_to(installed_wheel).as_posix()
+        for path in (installed_wheel / "schemalang").rglob("*.py")
+    }
+    assert expected - installed == set()
