@@ -493,6 +493,26 @@ def test_the_paddle_does_not_go_to_the_middle_at_the_cost_of_a_penalty():
     assert agent.centre_plan(state, [noop] * 10) is None
 
 
+def test_a_state_seen_again_is_a_loop_the_agent_leaves():
+    """Idling, nothing in the slide world changes: the second time the agent sees the same
+    state it moves (once left, the shortest move, then idles) rather than idle for ever."""
+    agent, state = slide_world()
+    state[0, 0, 0:3], state[0, 0, 6:9] = False, True
+    left, noop = agent.network.actions.index("left"), agent.network.actions.index("noop")
+    assert agent.act(state) == noop
+    assert agent.act(state) == left
+    assert agent.plan == (noop,) * 9
+    state[0, 0, 8], state[0, 0, 5] = False, True  # where the move took it: not seen before
+    assert agent.act(state) == noop
+
+
+def test_leaving_a_loop_takes_no_penalty():
+    agent, state = slide_world(SLIDE + "schema jolt: paddle & left -> reward pain\n")
+    state[0, 0, 0:3], state[0, 0, 6:9] = False, True
+    right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
+    assert [agent.act(state), agent.act(state)] == [noop, right]
+
+
 def test_aiming_commits_to_the_plan_when_its_own_catch_is_the_best():
     """The agent's plan already catches the ball on the middle (reward at step 17, past the
     horizon) and no other catch hits faster: the plan itself comes back, up to its reward, so

@@ -11,6 +11,7 @@ replans (DESIGN §7).
 
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -89,6 +90,8 @@ class PlanningAgent:
         self._goal_step: int | None = None  # actions until the planned reward
         self._penalty_ahead: list[bool] = []  # per step left in the plan: a penalty imagined
         self._replan_in: int | None = None  # frames until a scheduled look ahead
+        self._seen: set[bytes] = set()  # digests of the states observed this episode
+        self._looping = False  # the state just observed was observed before
 
     @property
     def plan(self) -> tuple[int, ...]:
@@ -105,6 +108,8 @@ class PlanningAgent:
         if self.epsilon and self.rng.random() < self.epsilon:
             self._plan = []  # exploring breaks the plan
             return int(self.rng.integers(len(self.network.actions)))
+        if self._seen_before(state):
+            self._plan, self._looping = [], True  # what the plan does next, it did before
         if self._replan_in == 0 or not self._plan_still_holds(state):
             self._replan(state)
         if not self._plan:
@@ -174,6 +179,10 @@ class PlanningAgent:
                 plan, self._goal_step = aimed, len(aimed)
         if self._goal_step is None and result.unavoidable:
             plan = self.centre_plan(state, plan) or plan
+        if self._looping:
+            self._looping = False
+            if self._goal_step is None:
+                plan = self.loop_break_plan(state, plan) or plan
         states, rewards = self._imagine(state, plan)
         self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
         self._replan_in = None
@@ -324,6 +333,45 @@ class PlanningAgent:
             return sum(bool(r[self.negative].any()) for r in rewards[:horizon])
 
         return centred if penalties(centred) <= penalties(plan) else None
+
+    def loop_break_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
+        """For a game in a loop — ``state`` observed before, nothing to aim at — the shortest
+        move (``AIM_MOVES``, then idling) that changes what the network foresees and takes no
+        more penalties than ``plan`` over the aim (or the horizon); None if there is none.
+
+        A state seen again means the game goes round for ever if the agent does what it did:
+        on MiddleWall, a ball flying straight up and down a cleared column off the paddle's
+        centre (2026-12-21: 1,500 frames of a game; moving the paddle a pixel sends it
+        diagonally, towards bricks 200 steps away, beyond the aim). The network foresees no
+        brick either way, so only a rule can say that the loop is worth leaving."""
+        noop = self._noop
+        moves = [a for a in range(len(self.network.actions)) if a != noop]
+        limit = max(self.aim, self.planner.horizon)
+        firings = self._tracker.at(state)
+
+        def played(actions: list[int]):
+            idle = [noop] * (limit - len(actions))
+            return rollout(self.network, state, actions + idle, firings.copy())
+
+        def penalties(rewards: list[np.ndarray]) -> int:
+            return sum(bool(r[self.negative].any()) for r in rewards)
+
+        allowed = penalties(played(plan[:limit])[1])
+        idle_states, _ = played([])
+        for k in (k for k in self.AIM_MOVES if k <= limit):
+            for action in moves:
+                states, rewards = played([action] * k)
+                if penalties(rewards) <= allowed and not np.array_equal(states[k], idle_states[k]):
+                    return [action] * k + [noop] * max(0, self.planner.horizon - k)
+        return None
+
+    def _seen_before(self, state: np.ndarray) -> bool:
+        """Whether ``state`` was observed before this episode (and remember it)."""
+        digest = hashlib.blake2b(np.packbits(state).tobytes(), digest_size=16).digest()
+        if digest in self._seen:
+            return True
+        self._seen.add(digest)
+        return False
 
     @property
     def _noop(self) -> int:
