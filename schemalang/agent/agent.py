@@ -6,7 +6,10 @@ penalties. The plan is executed frame by frame. When the observed state departs 
 one (the stochastic paddle slips, the model was wrong about something irrelevant), the rest of
 the plan is first rolled forward with ``predict`` from the new state — cheap — and kept if it
 still gets its reward at the planned step; otherwise, or when the plan runs out, the agent
-replans (DESIGN §7).
+replans (DESIGN §7). Beyond the paper, a decision with no reward in reach may aim past the
+horizon (:meth:`PlanningAgent.aim_plan`), take the paddle to where the next ball appears
+(:meth:`PlanningAgent.centre_plan`) or, on a state seen before, leave the loop the game is in
+(:meth:`PlanningAgent.loop_break_plan`).
 """
 
 from __future__ import annotations
