@@ -11,7 +11,6 @@ clipped to [-1, 1].
 
 from __future__ import annotations
 
-import copy
 import itertools
 from dataclasses import dataclass, field
 
@@ -72,6 +71,12 @@ class Ball:
 
     def __repr__(self) -> str:
         return f"Ball({self.x}, {self.y}, vidx={self.vidx})"
+
+    def copy(self) -> Ball:
+        """The same ball (same serial), to move independently."""
+        other = Ball.__new__(Ball)
+        other.x, other.y, other.vidx, other.serial = self.x, self.y, self.vidx, self.serial
+        return other
 
 
 @dataclass
@@ -142,20 +147,33 @@ class BreakoutEngine:
         self.report = StepReport()
         self.walls_stamp = next(_STAMPS)  # renewed whenever walls change
         self.bricks_stamp = next(_STAMPS)  # renewed whenever bricks change
+        self._layout_shared = False  # another engine holds the same layout lists
+        self._bricks_summary = (0, (), False)  # see _summary; stamps start at 1
 
     def clone(self) -> BreakoutEngine:
-        """An independent copy (sharing the rng and the immutable parts) for search."""
-        other = copy.copy(self)
-        other.occ = self.occ[:]
-        other.brick_at = self.brick_at[:]
-        other.walls, other.misc, other.bricks = self.walls[:], self.misc[:], self.bricks[:]
-        other.balls = [copy.copy(b) for b in self.balls]
-        other.speedup_events = [list(e) for e in self.speedup_events]
+        """An independent copy (sharing the rng and the immutable parts) for search.
+
+        The layout (the pixel grids, walls and bricks) is shared until either engine changes
+        it, which copies it first: the oracle's search clones ~5,000 times a decision and
+        almost never hits a brick, and copying the two 33,600-pixel grids was half its time."""
+        other = object.__new__(BreakoutEngine)
+        other.__dict__.update(self.__dict__)
+        other.balls = [b.copy() for b in self.balls]
+        other.speedup_events = [e[:] for e in self.speedup_events]
         other.report = StepReport()
+        self._layout_shared = other._layout_shared = True
         return other
 
+    def _own_layout(self) -> None:
+        """Copy the layout lists before changing them, if another engine holds them too."""
+        if self._layout_shared:
+            self.occ, self.brick_at = self.occ[:], self.brick_at[:]
+            self.walls, self.misc, self.bricks = self.walls[:], self.misc[:], self.bricks[:]
+            self._layout_shared = False
+
     def key(self) -> tuple:
-        """Everything that decides the future (in deterministic mode): equal keys, equal games."""
+        """Everything that decides the future (in deterministic mode): equal keys, equal games.
+        The paddle's x comes first (the oracle's search puts its own there)."""
         return (
             self.paddle_x,
             self.paddle_y,
@@ -166,10 +184,19 @@ class BreakoutEngine:
             self.accelerator_triggers,
             tuple(e[1] for e in self.speedup_events),
             self.target_pos,
-            tuple(i for i, b in enumerate(self.bricks) if b is None),
+            self._summary()[1],
             len(self.bricks),
             self.done,
         )
+
+    def _summary(self) -> tuple[int, tuple[int, ...], bool]:
+        """(bricks stamp, the indices of the bricks removed, whether a positive brick is
+        left), computed once per change of the bricks: a search asks every step."""
+        if self._bricks_summary[0] != self.bricks_stamp:
+            removed = tuple(i for i, b in enumerate(self.bricks) if b is None)
+            positive = any(b is not None and b.reward > 0 for b in self.bricks)
+            self._bricks_summary = (self.bricks_stamp, removed, positive)
+        return self._bricks_summary
 
     def set_border_walls(self) -> None:
         """Side walls over the full height and the top wall, ``wall_thickness`` px thick."""
@@ -179,6 +206,7 @@ class BreakoutEngine:
         self.add_wall(Rect(0, h - t, w, t), TOP_WALL)
 
     def add_wall(self, rect: Rect, code: int = MISC_WALL) -> None:
+        self._own_layout()
         (self.walls if code != MISC_WALL else self.misc).append(rect)
         w, h = self.width, self.height
         for y in range(max(rect.y, 0), min(rect.y + rect.h, h)):
@@ -190,6 +218,7 @@ class BreakoutEngine:
         self.walls_stamp = next(_STAMPS)
 
     def add_brick(self, brick: Brick) -> int:
+        self._own_layout()
         index = len(self.bricks)
         self.bricks.append(brick)
         self.n_bricks += 1
@@ -202,6 +231,7 @@ class BreakoutEngine:
         return index
 
     def remove_brick(self, index: int) -> Brick:
+        self._own_layout()
         brick = self.bricks[index]
         assert brick is not None
         self.bricks[index] = None
@@ -266,6 +296,7 @@ class BreakoutEngine:
                 self.remove_brick(i)
                 self.report.bricks_removed.append([b.x, b.y])
         self.bricks = []
+        self.bricks_stamp = next(_STAMPS)
         x_sup = self.width - t - cols * bw + 1
         row0 = self.height - t - C.BRICK_GAP_BELOW_TOP_WALL - C.NUM_BRICK_ROWS * bh
         while True:
@@ -408,16 +439,19 @@ class BreakoutEngine:
         speed = C.PADDLE_SPEED
         if slip > 0 and self.rng.random() < slip:
             speed = 1  # the draw is made every step, even on NOOP, as in the original
+        self.paddle_x = self.paddle_x_after(action, speed)
+
+    def paddle_x_after(self, action: int, speed: int = C.PADDLE_SPEED) -> int:
+        """Where ``action`` takes the paddle's left x at ``speed`` (no slip drawn)."""
         if action == C.LEFT:
-            self.paddle_x = max(self.paddle_x - speed, self.paddle_x_range()[0])
-        elif action == C.RIGHT:
-            self.paddle_x = min(self.paddle_x + speed, self.paddle_x_range()[1])
+            return max(self.paddle_x - speed, self.paddle_x_range()[0])
+        if action == C.RIGHT:
+            return min(self.paddle_x + speed, self.paddle_x_range()[1])
+        return self.paddle_x
 
     def _end_game(self) -> int:
         reward = 0
-        if self.rules.win_when_cleared and not any(
-            b is not None and b.reward > 0 for b in self.bricks
-        ):
+        if self.rules.win_when_cleared and not self._summary()[2]:
             self.done = True
         # The original removes caught balls from the list it is iterating over, so a ball right
         # after a caught one is not looked at in that step (it is caught one step later).

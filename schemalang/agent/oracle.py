@@ -41,21 +41,28 @@ def earliest_reward(engine: BreakoutEngine, horizon: int) -> OracleResult:
     """The soonest positive reward from ``engine``'s state (which is not modified)."""
     if engine.rules.bounce_stochasticity or engine.rules.paddle_slip_probability:
         raise ValueError("the oracle needs a deterministic engine (see deterministic_copy)")
-    frontier = {engine.key(): (engine, ())}
+    # The balls move against the paddle of the previous step and the action moves the paddle
+    # last, so the three actions of a game share their step and differ only in where the
+    # paddle ends: a game is stepped once, and its children are (that step, a paddle x).
+    # A node is (game, paddle x, plan); its key is the game's with that paddle x.
+    frontier = {engine.key(): (engine, engine.paddle_x, ())}
     visited = 1
     for t in range(1, horizon + 1):
-        following: dict[tuple, tuple[BreakoutEngine, tuple[int, ...]]] = {}
-        for game, plan in frontier.values():
+        following: dict[tuple, tuple[BreakoutEngine, int, tuple[int, ...]]] = {}
+        for game, paddle_x, plan in frontier.values():
+            stepped = game.clone()
+            stepped.paddle_x = paddle_x
+            reward, done = stepped.step(ACTIONS[0])  # noop: the paddle stays at paddle_x
+            if reward > 0:
+                return OracleResult(t, (*plan, ACTIONS[0]), visited)
+            if done or stepped.report.rng:
+                continue
+            _, *rest = stepped.key()  # the paddle's x first
             for action in ACTIONS:
-                nxt = game.clone()
-                reward, done = nxt.step(action)
-                if reward > 0:
-                    return OracleResult(t, (*plan, action), visited)
-                if done or nxt.report.rng:
-                    continue
-                key = nxt.key()
+                x = stepped.paddle_x_after(action)
+                key = (x, *rest)
                 if key not in following:
-                    following[key] = (nxt, (*plan, action))
+                    following[key] = (stepped, x, (*plan, action))
         visited += len(following)
         frontier = following
         if not frontier:
