@@ -13,10 +13,14 @@ from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 from schemalang.kernels import BLOCK_BITS, group_rows, window_values
 
 VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``_type_counts``
-# bytes of per-cell rare-row indexes kept (each learning worker builds its own): the 100k-frame
-# stochastic dataset's 239 cells take 315 MB (two bytes a row), so none is built twice; past the
-# budget, each rebuild costs ~30 ms.
+# Bytes of per-cell rare-row indexes kept (each learning worker builds its own): at least
+# RARE_ROWS_BUDGET, and at least RARE_ROWS_SHARE of the windows' own bytes. Every cell's index
+# together is about the windows' size at most (two bytes a row, rare types only), and one
+# rebuilt is a pass over a column of every row: the 100k-frame stochastic dataset's 239 cells
+# take 315 MB; at 200k frames of RandomNegative (8.4M rows) 206 cells took 1.24 GB, and within
+# 320 MB the rebuilds were two thirds of learning a colour (840 in one target, 90 ms each).
 RARE_ROWS_BUDGET = 320 << 20
+RARE_ROWS_SHARE = 1.0
 
 
 class WindowFeatures:
@@ -41,9 +45,10 @@ class WindowFeatures:
         self.n_cell_features = self.window_size * self.n_attributes
         self.n_features = self.n_cell_features + n_actions
         self._totals: np.ndarray | None = None
-        # per window cell, built on first use, kept within RARE_ROWS_BUDGET
+        # per window cell, built on first use, kept within the budget
         self._rare: dict[int, _RareRows] = {}
         self._rare_bytes = 0
+        self._rare_budget = max(RARE_ROWS_BUDGET, int(RARE_ROWS_SHARE * windows.nbytes))
         self._uses = np.zeros(self.window_size, dtype=np.int64)  # lookups per window cell
         self._types_with = [np.flatnonzero(type_attrs[:, a]) for a in range(self.n_attributes)]
         self._attrs_by_type = np.ascontiguousarray(type_attrs.T)  # a feature's row per type
@@ -104,7 +109,7 @@ class WindowFeatures:
         # as int32: 920 rebuilds at 384 MB so, 665 by use).
         self._rare[k] = index
         self._rare_bytes += index.nbytes
-        while self._rare_bytes > RARE_ROWS_BUDGET and len(self._rare) > 1:
+        while self._rare_bytes > self._rare_budget and len(self._rare) > 1:
             drop = min(self._rare, key=self._uses.__getitem__)
             self._rare_bytes -= self._rare.pop(drop).nbytes
         return index

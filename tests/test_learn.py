@@ -166,6 +166,7 @@ def test_window_features_read_the_cell_types_attributes(mini_learner, monkeypatc
     f = mini_learner.features
     if budget is not None:  # every rare-row index evicted as soon as another is built
         monkeypatch.setattr(features_module, "RARE_ROWS_BUDGET", budget)
+        monkeypatch.setattr(features_module, "RARE_ROWS_SHARE", 0.0)
         ds = mini_learner.dataset
         f = WindowFeatures(ds.windows, ds.actions, ds.type_attrs, len(ACTIONS))
     rng = np.random.default_rng(0)
