@@ -5,6 +5,7 @@ grounding every step; a frame changes in a few dozen entries)."""
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from schemalang.solver.step_kernel import rollout_step
@@ -86,6 +87,137 @@ def vanishing_attributes(network: Network, names: Sequence[str]) -> tuple[int, .
     return tuple(network.attributes.index(n) for n in names if n in network.attributes)
 
 
+class Imagination:
+    """Rollouts from one state that share their common beginnings: the state follows one
+    action sequence at a time, and a sequence that parts from the one played last rewinds to
+    where they part (the later steps undone: each only flipped its changed entries) instead
+    of starting again from the first state. The aim's candidates, "move k times, then idle"
+    for k = 1, 2, 3, ..., share their moves, the costliest steps (the whole paddle's entries
+    change), and the state is copied once, not per rollout (a Standard state is 5 MB)."""
+
+    def __init__(self, network: Network, state: np.ndarray, firings: Firings | None = None):
+        network._check_state(state)
+        self.network = network
+        self.cells = state.shape[1] * state.shape[2]
+        self.flat = extended_flat(state)  # the state after the steps of ``path``
+        self.path: list[int] = []  # the action ids played
+        self.changes: list[np.ndarray] = []  # per step, the entries it flipped (sorted)
+        self.rewards: list[np.ndarray] = []  # per step
+        # per step t, the firings of the state after t steps, computed when first needed
+        self._firings = [firings if firings is not None else Firings(network, state)]
+        self._mismatched = network.derived_mismatches(self.flat, self.cells)
+        _, self._flags, _, self._cell_mark, _ = StepScratch.for_thread(
+            self.flat.size - 2, self.cells
+        ).arrays
+        self._derived = derived_arrays(network)
+
+    def step(self, action: int | str) -> np.ndarray:
+        """Play ``action`` after the path: the step's rewards (``flat`` moves on in place)."""
+        net, t = self.network, len(self.path)
+        if len(self._firings) == t:  # the last step's firings, needed now
+            firings = self._firings[-1].copy()
+            firings.update(self.changes[-1], self.flat)
+            self._firings.append(firings)
+        action_id = net.action_id(action)
+        # the first step sets every derived cell right, later ones where a member changed
+        mismatched = self._mismatched if t == 0 else self._mismatched[:0]
+        changed, reward = rollout_step(
+            self._firings[t].keys, action_id, net.action, net.head_kind, net.head_index,
+            len(net.rewards), self.flat, *self._derived, mismatched, self._flags,
+            self._cell_mark, self.cells,
+        )  # fmt: skip
+        self.path.append(action_id)
+        self.changes.append(changed)
+        self.rewards.append(reward)
+        return reward
+
+    def rewind(self, t: int) -> _Branch:
+        """Back to the state after the first ``t`` steps of the path: the steps undone."""
+        branch = _Branch(t, self.path[t:], self.changes[t:], self.rewards[t:], self._firings[t:])
+        for changed in reversed(branch.changes):
+            self.flat[changed] = ~self.flat[changed]  # distinct entries, each flipped once
+        del self.path[t:], self.changes[t:], self.rewards[t:], self._firings[t + 1 :]
+        return branch
+
+    def _adopt(self, branch: _Branch, ids: list[int]) -> int:
+        """Redo the steps of ``branch`` (undone from the state the path is now in) while they
+        play the next of the actions ``ids`` the path is to play; how many."""
+        t = len(self.path)
+        at = t - branch.start  # the branch's step that follows the state both are in
+        n = 0
+        while at + n < len(branch.path) and t + n < len(ids) and branch.path[at + n] == ids[t + n]:
+            n += 1
+        if not n:
+            return 0
+        for changed in branch.changes[at : at + n]:
+            self.flat[changed] = ~self.flat[changed]
+        self.path += branch.path[at : at + n]
+        self.changes += branch.changes[at : at + n]
+        self.rewards += branch.rewards[at : at + n]
+        # the firings of states t..t+n, as far as the branch has them (it has those of every
+        # state it stepped from)
+        self._firings = self._firings[:t] + branch.firings[at : at + n + 1]
+        return n
+
+    def play(
+        self, actions: Sequence[int | str], until_reward: bool | np.ndarray = False
+    ) -> list[np.ndarray]:
+        """The rewards per step of ``actions`` from the first state, as :func:`rollout` gives
+        them (``until_reward`` likewise); the path is then ``actions``, or the part played.
+
+        Where the path is rewound and the new actions flip the same entries as the undone
+        steps did, step for step, the state is the one the undone steps reached; from there,
+        while the actions agree again, the undone steps are redone rather than stepped (a
+        paddle pushed against the wall does what an idle one does: the moves k and k + 4
+        times, then idling, share their whole tail)."""
+        stops = _stopping_rewards(self.network, until_reward, False)
+        ids = [self.network.action_id(a) for a in actions]
+        shared = 0
+        while shared < min(len(ids), len(self.path)) and self.path[shared] == ids[shared]:
+            shared += 1
+        if stops is not None:
+            for t in range(shared):
+                if self.rewards[t][stops].any():
+                    return self.rewards[: t + 1]
+        if shared == len(ids):
+            return self.rewards[:shared]
+        branch: _Branch | None = self.rewind(shared)
+        t = shared
+        while t < len(ids):
+            adopted = self._adopt(branch, ids) if branch is not None else 0
+            for reward in self.rewards[t : t + adopted]:
+                t += 1
+                if stops is not None and reward[stops].any():
+                    return self.rewards[:t]
+            if adopted:
+                branch = None  # followed as far as it agrees
+                continue
+            reward = self.step(ids[t])
+            if branch is not None:
+                at = t - branch.start
+                if at >= len(branch.changes) or not np.array_equal(
+                    self.changes[t], branch.changes[at]
+                ):
+                    branch = None  # the states part
+            t += 1
+            if stops is not None and reward[stops].any():
+                break
+        return list(self.rewards)
+
+
+@dataclass
+class _Branch:
+    """Steps undone by :meth:`Imagination.rewind`, from the state after ``start`` steps:
+    their actions, flipped entries, rewards, and the firings of the states they stepped from
+    (the first is that of the state at ``start``, which the path keeps)."""
+
+    start: int
+    path: list[int]
+    changes: list[np.ndarray]
+    rewards: list[np.ndarray]
+    firings: list[Firings]
+
+
 def rollout(
     network: Network,
     state: np.ndarray,
@@ -97,7 +229,7 @@ def rollout(
 ) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
     values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
-    updates) save evaluating every grounding of the first state. With ``until_reward`` the
+    may update) save evaluating every grounding of the first state. With ``until_reward`` the
     rollout ends after the first step with any reward, or, given a mask over the network's
     rewards (e.g. its penalties), with any of those.
 
@@ -105,35 +237,23 @@ def rollout(
     step where the last true entry of those attributes turns false with no reward: the network
     lost track of the object (see :func:`vanishing_attributes`); ``until_reward`` stops there
     too."""
-    network._check_state(state)
-    shape = state.shape
-    n_cells = shape[1] * shape[2]
-    flat = extended_flat(state)
-    firings = firings if firings is not None else Firings(network, state)
+    run = Imagination(network, state, firings)
     states, rewards = Trajectory(state), []
-    mismatched = network.derived_mismatches(flat, n_cells)
     watched = np.zeros(len(network.attributes), dtype=bool)
     watched[list(vanishing)] = True
     present = int(state[watched].sum())
-    _, flags, _, cell_mark, _ = StepScratch.for_thread(flat.size - 2, n_cells).arrays
-    derived = derived_arrays(network)
     stops = _stopping_rewards(network, until_reward, bool(vanishing))
     for action in actions:
-        changed, reward = rollout_step(
-            firings.keys, network.action_id(action), network.action, network.head_kind,
-            network.head_index, len(network.rewards), flat, *derived, mismatched, flags,
-            cell_mark, n_cells,
-        )  # fmt: skip
-        mismatched = mismatched[:0]  # the first step set every cell right
+        reward = run.step(action)
+        changed = run.changes[-1]
         if vanishing:
-            mine = changed[watched[changed // n_cells]]
-            was_present, present = present, present + 2 * int(flat[mine].sum()) - mine.size
+            mine = changed[watched[changed // run.cells]]
+            was_present, present = present, present + 2 * int(run.flat[mine].sum()) - mine.size
             reward = np.append(reward, was_present > 0 and present == 0 and not reward.any())
-        states.append_change(changed, flat[changed])
+        states.append_change(changed, run.flat[changed])
         rewards.append(reward)
         if stops is not None and reward[stops].any():
             break
-        firings.update(changed, flat)
     return states, rewards
 
 

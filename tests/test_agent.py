@@ -572,24 +572,21 @@ def test_a_plan_keeps_the_ball_where_the_network_knows_what_it_does_next():
     assert plain.penalties == () and plain.vanishings == ()  # nothing watched, none counted
 
 
-def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon():
+def test_aiming_is_not_tried_where_no_action_matters_within_the_horizon(monkeypatch):
     """The ball already rising: the plan, idling and the longest moves all meet the same first
     event, so no aiming rollout beyond the probes is made."""
     agent, state = catch_world(("p0", "p1", "p2"))
     b, u1 = CATCH_ATTRIBUTES.index("b"), CATCH_ATTRIBUTES.index("u1")
     state[b, 0, 7], state[u1, 5, 7] = False, True
     calls = []
-    original = agent_module.rollout
+    original = agent_module.Imagination.play
 
-    def counted(*args, **kwargs):
+    def counted(self, *args, **kwargs):
         calls.append(1)
-        return original(*args, **kwargs)
+        return original(self, *args, **kwargs)
 
-    agent_module.rollout = counted
-    try:
-        assert agent.aim_plan(state, [0] * 12) is None
-    finally:
-        agent_module.rollout = original
+    monkeypatch.setattr(agent_module.Imagination, "play", counted)
+    assert agent.aim_plan(state, [0] * 12) is None
     assert len(calls) == 4  # the plan, idling and the two longest moves
 
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Problem, Status
-from schemalang.solver.rollout import FiringsTracker
+from schemalang.solver.rollout import FiringsTracker, Imagination
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SOLVERS, SatSolver
 from schemalang.solver.unroll import Firings, Unrolled, prev_vars
@@ -134,6 +134,33 @@ def test_the_incremental_rollout_is_predict_step_by_step(case, data):
     )
     _, penalty_cut = incremental_rollout(network, state, actions, until_reward=negative)
     assert len(penalty_cut) == until_penalty
+
+
+@SETTINGS
+@given(problems(), st.data())
+def test_plays_that_share_their_beginnings_reward_as_rollouts_from_scratch(case, data):
+    """An imagination replays sequences in any order, each rewound to where it parts from the
+    last: every play's rewards are a fresh rollout's, and the state ends as that play left it."""
+    program, state, horizon = case
+    network = compile_program(program)
+    imagination = Imagination(network, state)
+    stops = st.sampled_from([False, True, network.reward_values < 0])
+    actions = st.lists(st.sampled_from(ACTIONS), max_size=3 * horizon)
+    plan: list[str] = []
+    for _ in range(data.draw(st.integers(1, 6))):
+        # a fresh plan, or the last one with a stretch replaced (moves k times, then idling,
+        # for the next k): where the world ignores the difference, the tails are shared
+        i = data.draw(st.integers(0, len(plan)))
+        fresh = data.draw(st.booleans())
+        plan = data.draw(actions) if fresh else plan[:i] + data.draw(actions) + plan[i + 3 :]
+        until = data.draw(stops)
+        _, expected = incremental_rollout(network, state, plan, until_reward=until)
+        played = imagination.play(plan, until)
+        assert len(played) == len(expected)
+        assert all(np.array_equal(a, b) for a, b in zip(played, expected, strict=True))
+        # the state is the one after the path (the play, or more that it shares)
+        states, _ = incremental_rollout(network, state, imagination.path)
+        assert np.array_equal(imagination.flat[:-2].reshape(state.shape), states[-1])
 
 
 @SETTINGS

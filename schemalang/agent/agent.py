@@ -24,7 +24,7 @@ import numpy as np
 
 from schemalang.network import Network
 from schemalang.solver.plan import Budget, Planner, Status
-from schemalang.solver.rollout import FiringsTracker, Trajectory, rollout
+from schemalang.solver.rollout import FiringsTracker, Imagination, Trajectory, rollout
 from schemalang.solver.sat import DEFAULT_SOLVER
 from schemalang.solver.work import WorkBudget
 
@@ -235,17 +235,13 @@ class PlanningAgent:
         the horizon, played for the aim: a ball falling from afar towards a raised paddle has
         its catch decided some 20 steps before the floor, where the penalty comes into the
         horizon, and the paddle may need 40 steps to get there."""
-        firings = self._tracker.at(state)
+        imagination = Imagination(self.network, state, self._tracker.at(state))
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
 
         def played(actions: list[int], limit: int, until: bool | np.ndarray) -> list[np.ndarray]:
             """The rewards per step of ``actions`` then idling, up to ``limit`` steps."""
-            idle = [noop] * (limit - len(actions))
-            _, rewards = rollout(
-                self.network, state, actions + idle, firings.copy(), until_reward=until
-            )
-            return rewards
+            return imagination.play(actions + [noop] * (limit - len(actions)), until)
 
         def first_event(actions: list[int], limit: int) -> tuple[int, bool] | None:
             """(step, positive) of the first reward or penalty of ``actions`` then idling."""
