@@ -392,8 +392,8 @@ def test_aiming_takes_the_soonest_reward_past_the_horizon():
     which the network's rollout of it confirms."""
     agent, state = catch_world(("p0", "p1", "p2"))
     right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
-    plan, reward_at = agent.aim_plan(state, [right] * 3 + [noop] * 9)
-    assert plan == [right] * 4 + [noop] * 13 and reward_at == 17
+    plan = agent.aim_plan(state, [right] * 3 + [noop] * 9)
+    assert plan == [right] * 4 + [noop] * 13
     _, rewards = agent.planner.imagine(state, plan)
     assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [17]
     assert rewards[-1][agent.network.rewards.index("gain")]
@@ -424,7 +424,7 @@ def test_aiming_prefers_the_catch_that_hits_more_bricks_per_step():
 
     assert rewarded_steps(plan) == [14]
     assert rewarded_steps([right] * 3) == [16, 17]
-    assert agent.aim_plan(state, plan) == ([right] * 3 + [noop] * 13, 16)
+    assert agent.aim_plan(state, plan) == [right] * 3 + [noop] * 13
 
 
 def test_aiming_looks_past_a_horizon_in_which_nothing_happens():
@@ -435,7 +435,7 @@ def test_aiming_looks_past_a_horizon_in_which_nothing_happens():
     agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
     agent.AIM_MOVES = (1, 2, 3, 4, 5, 6)  # the longest probe no longer than the horizon
     right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
-    assert agent.aim_plan(state, [right] * 3 + [noop] * 3) == ([right] * 4 + [noop] * 13, 17)
+    assert agent.aim_plan(state, [right] * 3 + [noop] * 3) == [right] * 4 + [noop] * 13
 
 
 def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
@@ -455,26 +455,7 @@ def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
     left, noop = agent.network.actions.index("left"), agent.network.actions.index("noop")
     _, rewards = agent.planner.imagine(state, [left] * 6 + [noop] * 6)
     assert [t for t, r in enumerate(rewards, start=1) if r.any()] == [10]  # the fall
-    assert agent.aim_plan(state, [left] * 6) == ([noop] * 10, None)  # no reward promised
-
-
-def test_a_plan_that_only_keeps_the_ball_survives_a_harmless_departure():
-    """No target, the paddle at columns 2-4 and the ball falling down column 7 (lost at step
-    10, beyond the horizon of 6, if the paddle idles): the aim moves right to keep the ball,
-    promising no reward. That plan is kept when the next observation departs from the
-    imagined one in a way that takes no more penalties: held to a reward it never promised,
-    it was decided afresh at every such departure (every frame of Juggling)."""
-    agent, state = catch_world(("p0", "p1", "p2"))
-    agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
-    attribute = CATCH_ATTRIBUTES.index
-    state[attribute("t")] = False
-    right = agent.network.actions.index("right")
-    assert agent.act(state) == right and agent.reward_due is None
-    states, _ = agent.planner.imagine(state, [right])
-    departed = states[1]
-    departed[attribute("wall"), 0, 0] = True  # a wall far from the ball's fall
-    assert agent.act(departed) == right
-    assert agent.stats.decisions == 1 and agent.stats.kept_after_departure == 1
+    assert agent.aim_plan(state, [left] * 6) == [noop] * 10
 
 
 SLIDE = """attribute paddle, wall
@@ -538,7 +519,7 @@ def test_aiming_commits_to_the_plan_when_its_own_catch_is_the_best():
     that the agent keeps it rather than decide afresh halfway."""
     agent, state = catch_world(("p0", "p1", "p2"))
     right, noop = agent.network.actions.index("right"), agent.network.actions.index("noop")
-    assert agent.aim_plan(state, [right] * 4 + [noop] * 8) == ([right] * 4 + [noop] * 13, 17)
+    assert agent.aim_plan(state, [right] * 4 + [noop] * 8) == [right] * 4 + [noop] * 13
 
 
 def test_aiming_refuses_a_catch_that_a_one_step_slip_would_lose():

@@ -18,7 +18,6 @@ import hashlib
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import NamedTuple
 
 import numpy as np
 
@@ -36,14 +35,6 @@ class AgentStats:
     timeouts: int = 0
     plan_time: float = 0.0
     decision_times: list[float] = field(default_factory=list)
-
-
-class Aimed(NamedTuple):
-    """A plan :meth:`PlanningAgent.aim_plan` chose: its actions, and the step of the brick
-    hit it is for (None: it only keeps the ball longer, with no reward in sight)."""
-
-    actions: list[int]
-    reward_at: int | None
 
 
 AIM = 130  # steps a play aims ahead, beyond the horizon: a brick hit after the paddle's catch
@@ -185,15 +176,15 @@ class PlanningAgent:
             self._goal_step = None
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan = [0] * self.WAIT_AFTER_TIMEOUT
-        aimed = self.aim_plan(state, plan) if self._goal_step is None and self.aim else None
-        if aimed is not None:
-            plan, self._goal_step = aimed.actions, aimed.reward_at
-        chosen = aimed is not None or self._goal_step is not None
-        if not chosen and result.unavoidable:
+        if self._goal_step is None and self.aim:
+            aimed = self.aim_plan(state, plan)
+            if aimed is not None:
+                plan, self._goal_step = aimed, len(aimed)
+        if self._goal_step is None and result.unavoidable:
             plan = self.centre_plan(state, plan) or plan
         if self._looping:
             self._looping = False
-            if not chosen:
+            if self._goal_step is None:
                 plan = self.loop_break_plan(state, plan) or plan
         states, rewards = self._imagine(state, plan)
         self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
@@ -209,7 +200,7 @@ class PlanningAgent:
 
     AIM_MOVES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 19, 22, 25, 29, 33)
 
-    def aim_plan(self, state: np.ndarray, plan: list[int]) -> Aimed | None:
+    def aim_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
         and of the plans "one action k times (``AIM_MOVES``), then idle", the one that hits
         bricks fastest — the most rewarded steps per step over ``aim`` steps or up to the
@@ -218,10 +209,11 @@ class PlanningAgent:
         If none hits any but the plan loses the ball beyond the horizon, the move that keeps it
         longest, up to where the plan loses it (the network may lose the ball from its
         imagination after a catch it has no bounce for, and a ball kept is worth more than
-        none); else None. A kept ball's plan promises no reward: like any plan without one,
-        it is kept after a departure while it takes no more penalties, and looked at again
-        halfway (held to a reward that is not there, it was replanned at every departure:
-        every frame of Juggling, where three balls keep departing from the imagined ones).
+        none); else None. That plan is held like a reward plan, to its last step: a departure
+        replans it. Juggling's three balls depart from the imagined ones every frame, and
+        keeping the plan instead while it took no more penalties (looking again halfway) made
+        its decisions three times fewer and lost a ball more a game (the full protocol's 15
+        games, 2026-12-21: −3.33 against −2.27).
 
         The rate, not the soonest brick: a ball sent up slowly (|vy| 1) may meet its brick
         a little sooner but takes twice as long to come back, and one sent into a side or a
@@ -293,7 +285,6 @@ class PlanningAgent:
                 best, chosen, first = aimed[0], [action] * k, aimed[1]
         if chosen is None and planned is not None:  # the plan's own catch is the best: kept
             chosen, first = plan, planned[1]
-        rewarded = chosen is not None
         if chosen is None and lost is not None:
             # nothing hits a brick (the network may lose the ball after the catch, where it
             # knows no bounce), but the plan loses the ball beyond the horizon: the move that
@@ -305,7 +296,7 @@ class PlanningAgent:
                     latest, chosen, first = survives, [action] * k, lost
         if chosen is None:
             return None
-        return Aimed((chosen + [noop] * first)[:first], first if rewarded else None)
+        return (chosen + [noop] * first)[:first]
 
     def centre_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """With a ball lost for certain and nothing to aim at: the plan that moves the paddle
