@@ -228,8 +228,8 @@ def rollout(
     vanishing: Sequence[int] = (),
 ) -> tuple[Trajectory, list[np.ndarray]]:
     """States (``state`` first) and rewards per step of ``actions`` from ``state``; the same
-    values as calling ``network.predict`` step by step. ``firings`` of ``state`` (which this
-    may update) save evaluating every grounding of the first state. With ``until_reward`` the
+    values as calling ``network.predict`` step by step. ``firings`` of ``state`` (left as they
+    are) save evaluating every grounding of the first state. With ``until_reward`` the
     rollout ends after the first step with any reward, or, given a mask over the network's
     rewards (e.g. its penalties), with any of those.
 
