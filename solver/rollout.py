@@ -92,8 +92,8 @@ class Imagination:
     action sequence at a time, and a sequence that parts from the one played last rewinds to
     where they part (the later steps undone: each only flipped its changed entries) instead
     of starting again from the first state. The aim's candidates, "move k times, then idle"
-    for k = 1, 2, 3, ..., share their moves, the costliest steps (the whole paddle's entries
-    change), and the state is copied once, not per rollout (a Standard state is 5 MB)."""
+    for k = 1, 2, 3, ..., share their moves and, where the paddle has reached the wall, their
+    idle tails (:meth:`play`); the state is copied once, not per rollout (5 MB on Standard)."""
 
     def __init__(self, network: Network, state: np.ndarray, firings: Firings | None = None):
         network._check_state(state)
