@@ -506,6 +506,30 @@ def test_a_state_seen_again_is_a_loop_the_agent_leaves():
     assert agent.act(state) == noop
 
 
+def test_a_state_seen_again_gets_the_decision_made_there_without_deciding_again():
+    """A ball in an orbit nothing changes (MiddleWall's pocket) shows the agent the same states
+    over and over: the decision made from a state is recalled, not made again, and it is the
+    one a fresh decision gives."""
+
+    class NoMemory(dict):
+        def __setitem__(self, key, value):
+            pass
+
+    def played(recall: bool) -> tuple[list[str], int, int]:
+        agent, state = slide_world()
+        state[0, 0, 0:3], state[0, 0, 6:9] = False, True
+        if not recall:
+            agent._decided = NoMemory()
+        actions = []
+        for _ in range(3):
+            actions.append(agent.network.actions[agent.act(state)])
+            agent._plan = []  # as if the plan broke: decide again from the same state
+        return actions, agent.stats.decisions, agent.stats.recalled
+
+    assert played(recall=False) == (["noop", "left", "left"], 3, 0)
+    assert played(recall=True) == (["noop", "left", "left"], 2, 1)
+
+
 def test_leaving_a_loop_takes_no_penalty():
     agent, state = slide_world(SLIDE + "schema jolt: paddle & left -> reward pain\n")
     state[0, 0, 0:3], state[0, 0, 6:9] = False, True

@@ -32,6 +32,7 @@ from schemalang.solver.work import WorkBudget
 class AgentStats:
     decisions: int = 0
     kept_after_departure: int = 0
+    recalled: int = 0  # replans that took the decision made before from the same state
     timeouts: int = 0
     plan_time: float = 0.0
     decision_times: list[float] = field(default_factory=list)
@@ -95,6 +96,9 @@ class PlanningAgent:
         self._replan_in: int | None = None  # frames until a scheduled look ahead
         self._seen: set[bytes] = set()  # digests of the states observed this episode
         self._looping = False  # the state just observed was observed before
+        self._digest = b""  # of the state just observed
+        # (digest, looping) -> the decision made there: see _replan
+        self._decided: dict[tuple[bytes, bool], tuple[tuple[int, ...], int | None, bool]] = {}
 
     @property
     def plan(self) -> tuple[int, ...]:
@@ -149,6 +153,36 @@ class PlanningAgent:
         return True
 
     def _replan(self, state: np.ndarray) -> None:
+        """Decide from ``state`` and take the decision as the plan to execute.
+
+        A decision depends on the state and on whether it was seen before, nothing else (its
+        budget counts work, not time), so a state seen again gets the decision made there,
+        recalled: a ball in an orbit that nothing changes (MiddleWall's pocket between the
+        wall and the bricks) shows the same states for the rest of the game, and deciding
+        afresh took 310 of a 320-second game (2026-12-21; recalled: the same actions)."""
+        key = (self._digest, self._looping)
+        decided = self._decided.get(key)
+        if decided is None:
+            decided = self._decided[key] = self._decide(state)
+        else:
+            self.stats.recalled += 1
+        plan, self._goal_step, answered = list(decided[0]), decided[1], decided[2]
+        self._looping = False
+        states, rewards = self._imagine(state, plan)
+        self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
+        self._replan_in = None
+        if self._goal_step is None and answered:
+            # No reward in sight: look again halfway, for one may have come into the horizon,
+            # or sooner (see below). The whole plan is kept meanwhile, so that a departure is
+            # checked against the penalties it avoids beyond that point too.
+            halfway = max(1, int(len(plan) * self.LOOK_AGAIN))
+            self._replan_in = min(halfway, self._until_in_sight(len(plan), rewards))
+        self._plan = plan
+        self._imagined, self._imagined_at = states.head(len(plan)), 0
+
+    def _decide(self, state: np.ndarray) -> tuple[tuple[int, ...], int | None, bool]:
+        """A decision from ``state``: (the plan, actions until its reward or None, whether the
+        planner answered with actions)."""
         start = time.perf_counter()
         result = self.planner.decide(
             state, timeout=self._budget(1.0), firings=self._tracker.at(state)
@@ -170,33 +204,18 @@ class PlanningAgent:
         self.stats.decision_times.append(elapsed)
         names = self.network.actions
         plan = [names.index(a) for a in result.actions]
-        if result.reachable and result.step is not None:
-            self._goal_step = result.step
-        else:
-            self._goal_step = None
+        goal = result.step if result.reachable and result.step is not None else None
         if not plan:  # no answer in time: the first action (noop) for a few frames
             plan = [0] * self.WAIT_AFTER_TIMEOUT
-        if self._goal_step is None and self.aim:
+        if goal is None and self.aim:
             aimed = self.aim_plan(state, plan)
             if aimed is not None:
-                plan, self._goal_step = aimed, len(aimed)
-        if self._goal_step is None and result.unavoidable:
+                plan, goal = aimed, len(aimed)
+        if goal is None and result.unavoidable:
             plan = self.centre_plan(state, plan) or plan
-        if self._looping:
-            self._looping = False
-            if self._goal_step is None:
-                plan = self.loop_break_plan(state, plan) or plan
-        states, rewards = self._imagine(state, plan)
-        self._penalty_ahead = [bool(r[self.negative].any()) for r in rewards[: len(plan)]]
-        self._replan_in = None
-        if self._goal_step is None and result.actions:
-            # No reward in sight: look again halfway, for one may have come into the horizon,
-            # or sooner (see below). The whole plan is kept meanwhile, so that a departure is
-            # checked against the penalties it avoids beyond that point too.
-            halfway = max(1, int(len(plan) * self.LOOK_AGAIN))
-            self._replan_in = min(halfway, self._until_in_sight(len(plan), rewards))
-        self._plan = plan
-        self._imagined, self._imagined_at = states.head(len(plan)), 0
+        if goal is None and self._looping:
+            plan = self.loop_break_plan(state, plan) or plan
+        return tuple(plan), goal, bool(result.actions)
 
     AIM_MOVES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 19, 22, 25, 29, 33)
 
@@ -370,7 +389,9 @@ class PlanningAgent:
 
     def _seen_before(self, state: np.ndarray) -> bool:
         """Whether ``state`` was observed before this episode (and remember it)."""
-        digest = hashlib.blake2b(np.packbits(state).tobytes(), digest_size=16).digest()
+        self._digest = digest = hashlib.blake2b(
+            np.packbits(state).tobytes(), digest_size=16
+        ).digest()
         if digest in self._seen:
             return True
         self._seen.add(digest)
