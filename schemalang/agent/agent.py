@@ -232,7 +232,9 @@ class PlanningAgent:
         replans it. Juggling's three balls depart from the imagined ones every frame, and
         keeping the plan instead while it took no more penalties (looking again halfway) made
         its decisions three times fewer and lost a ball more a game (the full protocol's 15
-        games, 2026-12-21: −3.33 against −2.27).
+        games, 2026-12-21: −3.33 against −2.27); keeping it while the rest of the plan, rolled
+        forward, still kept every ball as long as promised lost more (the same games,
+        2026-12-22: −3.40, three of them −8, −6, −5, in a quarter of the time).
 
         The rate, not the soonest brick: a ball sent up slowly (|vy| 1) may meet its brick
         a little sooner but takes twice as long to come back, and one sent into a side or a
