@@ -44,6 +44,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
+    if min(args.steps, args.train_seeds, args.episodes, args.workers) < 1:
+        parser.error("--steps, --train-seeds, --episodes and --workers must be at least 1")
     seeds = [1000 * s + k for s in range(args.train_seeds) for k in range(args.episodes)]
     with ProcessPoolExecutor(args.workers) as pool:
         found = list(pool.map(chance, seeds, [args.steps] * len(seeds)))
@@ -52,7 +54,7 @@ def main() -> None:
         print(f"{seed:>6} {p:>24.4f} {seconds:>8.1f}")
     lost = [1.0 - p for _, p, _ in found]
     forced = sum(p == 0.0 for _, p, _ in found)
-    bound = -sum(lost) / len(lost)
+    bound = -sum(lost) / len(lost) or 0.0  # not "-0.00"
     print(
         f"{forced} of {len(found)} games lose a ball whatever is done; the expected mean score "
         f"of any policy is at most {bound:.2f} (paper: {PAPER})"
