@@ -6,7 +6,7 @@ import multiprocessing
 import os
 import tempfile
 from collections.abc import Callable
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_EXCEPTION, wait
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +20,7 @@ from schemalang.envs.policies import get_policy
 from schemalang.memory import release_freed_memory
 from schemalang.solver.merge import merge_datasets
 from schemalang.solver.rows import Dataset, RowStore, Window
+from schemalang.workers import fork_pool
 
 ACTIONS = ("noop", "left", "right")
 REWARDS = {"positive": 1, "negative": -1}
@@ -182,7 +183,7 @@ def collect_rows(
     with tempfile.TemporaryDirectory(prefix="schemalang-collect-") as folder:
         paths = [Path(folder) / f"stream{i}.npz" for i in range(len(jobs))]
         try:
-            with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            with fork_pool(workers) as pool:
                 futures = [
                     pool.submit(_collect_to_file, job, path)
                     for job, path in zip(jobs, paths, strict=True)

@@ -12,12 +12,10 @@ resumes where it stopped (and ``models`` skips training altogether).
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import statistics
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from schemalang.agent.play import play_episode
 from schemalang.agent.training import LearnJob, run_learn
 from schemalang.envs import make, resolve
 from schemalang.fileio import atomic_write_text
+from schemalang.workers import fork_pool
 
 ZERO_SHOT = ("standard", "offset-paddle", "middle-wall", "random-target", "juggling")
 NEGATIVE = "half-negative"
@@ -147,8 +146,7 @@ def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
     if workers == 1 or len(games) < 2:
         yield from (play_game(protocol, game) for game in games)
         return
-    context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(min(workers, len(games)), mp_context=context) as pool:
+    with fork_pool(min(workers, len(games))) as pool:
         yield from pool.map(play_game, [protocol] * len(games), games)
 
 

@@ -8,11 +8,10 @@ file has been written (atomically).
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import shutil
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from schemalang.parser import parse
 from schemalang.printer import dumps, schema_lines
 from schemalang.solver.learn import LearnConfig, Learner, program_header
 from schemalang.solver.rows import Dataset, Window
+from schemalang.workers import fork_pool
 
 
 @dataclass(frozen=True)
@@ -162,8 +162,7 @@ def run_learn(
             log("learn", done_count, len(units))
 
     if workers > 1 and len(todo) > 1:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        with fork_pool(workers) as pool:
             for name, (learned_schemas, summaries) in zip(
                 todo_names, pool.map(_learn_unit, todo), strict=True
             ):
