@@ -103,6 +103,34 @@ def _staying(
 
 
 @njit(cache=True, nogil=True)
+def radix_sorted(values):
+    """``np.sort(values)`` for non-negative integers, a byte at a time (least significant
+    first): a step's few hundred starting groundings sort 3x faster than by numba's
+    quicksort, which was a quarter of a Juggling step's update."""
+    if values.size < 64:
+        return np.sort(values)
+    top = values.max()
+    out = values.copy()
+    spare = np.empty_like(out)
+    count = np.empty(256, dtype=np.int64)
+    shift = 0
+    while shift < 64 and (top >> shift) > 0:  # a shift by 64 is undefined
+        count[:] = 0
+        for v in out:
+            count[(v >> shift) & 255] += 1
+        total = 0
+        for d in range(256):
+            total, count[d] = total + count[d], total
+        for v in out:
+            d = (v >> shift) & 255
+            spare[count[d]] = v
+            count[d] += 1
+        out, spare = spare, out
+        shift += 8
+    return out
+
+
+@njit(cache=True, nogil=True)
 def update_firings(
     changed,
     flat,
@@ -117,8 +145,9 @@ def update_firings(
     occ_schema,
     occ_drow,
     occ_dcol,
-    gate_ptr,
-    gate_attr,
+    group_ptr,
+    group_attr,
+    group_first,
     gate_drow,
     gate_dcol,
     gate_first,
@@ -164,31 +193,35 @@ def update_firings(
             continue
         a, cell = e // cells, e % cells
         row0, col0 = cell // width, cell % width
-        for g in range(gate_ptr[a], gate_ptr[a + 1]):
-            b = gate_attr[g]
-            r, c = row0 + gate_drow[g], col0 + gate_dcol[g]
-            if b < n_attr and true_count[b] == 0 and 0 <= r < height and 0 <= c < width:
-                continue  # nowhere true: no need to read the state
-            if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
-                continue  # the gate's occurrences all need that entry
-            for o in range(gate_first[g], gate_first[g + 1]):
-                row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
-                if not (0 <= row < height and 0 <= col < width):
-                    continue
-                s = occ_schema[o]
-                holds = True
-                for j in range(test_attr.shape[1]):
-                    b = test_attr[s, j]
-                    if b >= n_attr:
-                        break  # padding sorts last
-                    r, c = row + test_drow[s, j], col + test_dcol[s, j]
-                    if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
-                        holds = False
-                        break
-                if holds:
-                    on[n_on] = s * cells + row * width + col
-                    n_on += 1
-    on = np.sort(on[:n_on])
+        for k in range(group_ptr[a], group_ptr[a + 1]):
+            gate_b = group_attr[k]
+            nowhere = gate_b < n_attr and true_count[gate_b] == 0
+            if nowhere and beyond[gate_b] != beyond[n_attr]:
+                continue  # false on the screen and beyond it: every gate of the group fails
+            for g in range(group_first[k], group_first[k + 1]):
+                r, c = row0 + gate_drow[g], col0 + gate_dcol[g]
+                if nowhere and 0 <= r < height and 0 <= c < width:
+                    continue  # nowhere true: no need to read the state
+                if not flat[_literal_entry(gate_b, r, c, n_attr, cells, width, height, beyond)]:
+                    continue  # the gate's occurrences all need that entry
+                for o in range(gate_first[g], gate_first[g + 1]):
+                    row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+                    if not (0 <= row < height and 0 <= col < width):
+                        continue
+                    s = occ_schema[o]
+                    holds = True
+                    for j in range(test_attr.shape[1]):
+                        b = test_attr[s, j]
+                        if b >= n_attr:
+                            break  # padding sorts last
+                        r, c = row + test_drow[s, j], col + test_dcol[s, j]
+                        if not flat[_literal_entry(b, r, c, n_attr, cells, width, height, beyond)]:
+                            holds = False
+                            break
+                    if holds:
+                        on[n_on] = s * cells + row * width + col
+                        n_on += 1
+    on = radix_sorted(on[:n_on])
     # merge the staying firings and the distinct starting ones (none of which fired before)
     n_lits = lits.shape[1]
     out_keys = np.empty(keys.size + n_on, dtype=np.int64)

@@ -121,10 +121,13 @@ class Firings:
     def _index_occurrences(self) -> None:
         """Every literal occurrence by attribute (``occ_*``, ``occ_ptr``), and within an
         attribute grouped by its *gate*: the first other literal its schema tests, at its
-        offset from the occurrence's entry (``gate_*``, ``gate_ptr`` per attribute,
-        ``gate_first`` per gate into the occurrences). An entry that turns true makes its
-        occurrences candidates; one read of a gate's entry rejects all of the gate's (a
-        paddle move turns ~60 entries true, whose ~9,000 occurrences share ~3,300 gates)."""
+        offset from the occurrence's entry (``gate_*``, ``gate_first`` per gate into the
+        occurrences). An entry that turns true makes its occurrences candidates; one read of a
+        gate's entry rejects all of the gate's (a paddle move turns ~60 entries true, whose
+        ~9,000 occurrences share ~3,300 gates). The gates of an attribute come in groups of
+        one gate attribute (``group_attr``, ``group_ptr`` per attribute, ``group_first`` per
+        group into the gates): a group whose attribute is nowhere true is passed over whole
+        (three of five gates a Juggling step visits)."""
         net, n_attr = self.network, self.n_attr
         k, j = np.nonzero(net.lit_attr < n_attr)
         attr, drow, dcol = net.lit_attr[k, j], net.lit_drow[k, j], net.lit_dcol[k, j]
@@ -141,9 +144,15 @@ class Firings:
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         keys = np.stack([attr, gate_attr, gate_drow, gate_dcol])[:, order]
         starts = np.flatnonzero(np.r_[True, (keys[:, 1:] != keys[:, :-1]).any(axis=0)])
-        self.gate_attr, self.gate_drow, self.gate_dcol = keys[1:, starts]
+        self.gate_drow, self.gate_dcol = keys[2:, starts]
         self.gate_first = np.append(starts, attr.size)
-        self.gate_ptr = np.searchsorted(keys[0, starts], np.arange(n_attr + 1))
+        owner, gate_attr = keys[:2, starts]
+        groups = np.flatnonzero(
+            np.r_[True, (owner[1:] != owner[:-1]) | (gate_attr[1:] != gate_attr[:-1])]
+        )
+        self.group_attr = gate_attr[groups]
+        self.group_first = np.append(groups, starts.size)
+        self.group_ptr = np.searchsorted(owner[groups], np.arange(n_attr + 1))
 
     def copy(self) -> Firings:
         """An independent copy (updates replace the arrays, never write into them)."""
@@ -184,8 +193,9 @@ class Firings:
             self.occ_schema,
             self.occ_drow,
             self.occ_dcol,
-            self.gate_ptr,
-            self.gate_attr,
+            self.group_ptr,
+            self.group_attr,
+            self.group_first,
             self.gate_drow,
             self.gate_dcol,
             self.gate_first,

@@ -16,6 +16,7 @@ from schemalang.kernels import (
     first_equal_rows,
     grid_digests,
     group_rows,
+    radix_sorted,
 )
 
 
@@ -28,6 +29,16 @@ def test_any_member_is_the_members_or_at_each_cell(seed, n_members, n_cells, n_a
     cells = rng.integers(0, n_cells, n_asked)
     expected = flat[members[:, None] * n_cells + cells[None, :]].any(axis=0)
     assert np.array_equal(any_member(flat, members, cells, n_cells), expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 700), st.integers(0, 62))
+def test_radix_sorted_is_numpys_sort(seed, n, bits):
+    # short arrays go to numpy's sort, long ones a byte at a time; ties and zeros included
+    values = np.random.default_rng(seed).integers(0, 2**bits, n)
+    sorted_values = radix_sorted(values)
+    assert np.array_equal(sorted_values, np.sort(values))
+    assert sorted_values is not values and sorted_values.dtype == values.dtype
 
 
 @settings(max_examples=60, deadline=None)
