@@ -259,6 +259,67 @@ def update_firings(
 
 
 @njit(cache=True, nogil=True)
+def number_solver_ids(ids, to_solver, top):
+    """``sign(ids) * to_solver[abs(ids)]`` after numbering, in place, the magnitudes not
+    numbered yet (``to_solver`` 0; 0 itself is padding) ``top + 1, top + 2, ...`` in
+    increasing order: (the mapped ids, the new top). When a magnitude passes the end of
+    ``to_solver``, nothing is numbered and the top comes back as -1."""
+    highest = 0
+    for v in ids:
+        highest = max(highest, abs(v))
+    if highest >= to_solver.size:
+        return np.empty(0, dtype=np.int64), -1
+    fresh = np.empty(ids.size, dtype=np.int64)
+    n = 0
+    for v in ids:
+        m = abs(v)
+        if m > 0 and to_solver[m] == 0:
+            to_solver[m] = -1  # seen: listed once
+            fresh[n] = m
+            n += 1
+    fresh = radix_sorted(fresh[:n])
+    for k in range(n):
+        top += 1
+        to_solver[fresh[k]] = top
+    out = np.empty(ids.size, dtype=np.int64)
+    for i in range(ids.size):
+        v = ids[i]
+        out[i] = to_solver[v] if v >= 0 else -to_solver[-v]
+    return out, top
+
+
+@njit(cache=True, nogil=True)
+def clause_groups(matrix):
+    """The rows of a zero-padded clause matrix with the zeros dropped, grouped by length
+    (shortest first, rows in order within a length): (their literals one after another, the
+    lengths, the number of rows of each length)."""
+    n, width = matrix.shape
+    lengths = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        for j in range(width):
+            if matrix[i, j] != 0:
+                lengths[i] += 1
+    rows_of = np.zeros(width + 1, dtype=np.int64)
+    for length in lengths:
+        rows_of[length] += 1
+    at = np.zeros(width + 1, dtype=np.int64)  # where each length's literals start
+    total = 0
+    for length in range(width + 1):
+        at[length] = total
+        total += length * rows_of[length]
+    out = np.empty(total, dtype=matrix.dtype)
+    for i in range(n):
+        k = at[lengths[i]]
+        for j in range(width):
+            if matrix[i, j] != 0:
+                out[k] = matrix[i, j]
+                k += 1
+        at[lengths[i]] = k
+    present = np.flatnonzero(rows_of)
+    return out, present, rows_of[present]
+
+
+@njit(cache=True, nogil=True)
 def any_member(flat, members, cells, n_cells):
     """``flat[members[:, None] * n_cells + cells[None, :]].any(axis=0)``."""
     out = np.zeros(cells.size, dtype=np.bool_)

@@ -21,27 +21,26 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from schemalang.solver.sorted_values import unique
 from schemalang.solver.unroll import Step, Unrolled, prev_vars, take
 
-from schemalang.kernels import first_equal_rows
+from schemalang.kernels import clause_groups, first_equal_rows, number_solver_ids
 
 Clause = list[int]
 
 
 def _strip(matrix: np.ndarray) -> list[Clause]:
     """Rows of a zero-padded clause matrix as clauses (zeros dropped), grouped by length."""
-    nonzero = matrix != 0
-    lengths = nonzero.sum(axis=1)
-    if lengths.size and (lengths == matrix.shape[1]).all():
+    literals, lengths, counts = clause_groups(matrix)
+    if lengths.size == 1 and lengths[0] == matrix.shape[1]:
         return matrix.tolist()
     clauses: list[Clause] = []
-    for n in np.unique(lengths):
-        rows = lengths == n
-        if n:  # row-major boolean indexing keeps each row's literals in order
-            clauses += matrix[rows][nonzero[rows]].reshape(-1, int(n)).tolist()
+    at = 0
+    for n, rows in zip(lengths.tolist(), counts.tolist(), strict=True):
+        if n:
+            clauses += literals[at : at + n * rows].reshape(rows, n).tolist()
         else:
-            clauses += [[] for _ in range(int(rows.sum()))]
+            clauses += [[] for _ in range(rows)]
+        at += n * rows
     return clauses
 
 
@@ -104,15 +103,13 @@ class VarMap:
 
     def map(self, ids: np.ndarray) -> np.ndarray:
         """Signed network ids (0 = padding) to signed solver ids, numbering new ones."""
-        magnitude = np.abs(ids)
-        if magnitude.size:
-            self._cover(int(magnitude.max()))
-        new = magnitude[(magnitude > 0) & (self.to_solver[magnitude] == 0)]
-        if new.size:
-            new = unique(new)
-            self.to_solver[new] = np.arange(self.top + 1, self.top + 1 + new.size)
-            self.top += new.size
-        return np.sign(ids) * self.to_solver[magnitude]
+        flat = ids.reshape(-1)
+        mapped, top = number_solver_ids(flat, self.to_solver, self.top)
+        if top < 0:
+            self._cover(int(np.abs(flat).max()))
+            mapped, top = number_solver_ids(flat, self.to_solver, self.top)
+        self.top = top
+        return mapped.reshape(ids.shape)
 
 
 class Encoder:

@@ -11,11 +11,13 @@ from schemalang.kernels import (
     BLOCK_BITS,
     any_member,
     cells_near,
+    clause_groups,
     digest_rows,
     digest_windows,
     first_equal_rows,
     grid_digests,
     group_rows,
+    number_solver_ids,
     radix_sorted,
 )
 
@@ -39,6 +41,45 @@ def test_radix_sorted_is_numpys_sort(seed, n, bits):
     sorted_values = radix_sorted(values)
     assert np.array_equal(sorted_values, np.sort(values))
     assert sorted_values is not values and sorted_values.dtype == values.dtype
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 300), st.integers(1, 30), st.integers(0, 20))
+def test_solver_ids_number_new_magnitudes_in_increasing_order(seed, n, highest, numbered):
+    rng = np.random.default_rng(seed)
+    ids = rng.integers(-highest, highest + 1, n)
+    to_solver = np.zeros(highest + 1, dtype=np.int64)
+    known = rng.choice(np.arange(1, highest + 1), min(numbered, highest), replace=False)
+    to_solver[known] = np.arange(1, known.size + 1)
+    top = known.size
+    expected_table = to_solver.copy()
+    new = np.unique(np.abs(ids)[(ids != 0) & (expected_table[np.abs(ids)] == 0)])
+    expected_table[new] = np.arange(top + 1, top + 1 + new.size)
+    mapped, new_top = number_solver_ids(ids, to_solver, top)
+    assert new_top == top + new.size
+    assert np.array_equal(to_solver, expected_table)
+    assert np.array_equal(mapped, np.sign(ids) * expected_table[np.abs(ids)])
+
+
+def test_solver_ids_leave_the_table_alone_when_an_id_passes_its_end():
+    to_solver = np.zeros(4, dtype=np.int64)
+    _, top = number_solver_ids(np.array([1, -4]), to_solver, 0)
+    assert top == -1 and not to_solver.any()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 60), st.integers(1, 6))
+def test_clause_groups_are_the_nonzero_rows_by_length_in_order(seed, n, width):
+    rng = np.random.default_rng(seed)
+    matrix = rng.integers(-9, 10, (n, width)) * (rng.random((n, width)) < 0.7)
+    literals, lengths, counts = clause_groups(matrix)
+    rows = [[v for v in row if v] for row in matrix.tolist()]
+    expected = [
+        row for length in sorted({len(r) for r in rows}) for row in rows if len(row) == length
+    ]
+    assert lengths.tolist() == sorted({len(r) for r in rows})
+    assert counts.tolist() == [sum(len(r) == k for r in rows) for k in lengths.tolist()]
+    assert literals.tolist() == [v for row in expected for v in row]
 
 
 @settings(max_examples=60, deadline=None)
