@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from schemalang.kernels import radix_sorted
 from schemalang.network import ACTIVATE, DEACTIVATE, REWARD
 
 # bits of the per-entry scratch flags: a candidate, and what the step's groundings do to it
@@ -176,7 +177,7 @@ def advance(
         flags[e] |= bits | _CANDIDATE
     g_lits, g_schema, g_cell = g_lits[:n_g], g_schema[:n_g], g_cell[:n_g]
     # the layer's unknowns are sorted: only the new candidates need sorting
-    extra = np.sort(cand[unknown.size : n_cand])
+    extra = radix_sorted(cand[unknown.size : n_cand])
     ordered = np.empty(n_cand, dtype=np.int64)
     i = j = 0
     for k in range(n_cand):
@@ -374,7 +375,7 @@ def rollout_step(
             touched[n] = e
             n += 1
         flags[e] |= _ACT_MAY if kind[s] == ACTIVATE else _DEACT_MAY
-    touched = np.sort(touched[:n])
+    touched = radix_sorted(touched[:n])
     changed = np.empty(n, dtype=np.int64)
     m = 0
     for e in touched:
@@ -407,5 +408,5 @@ def rollout_step(
         if j:
             changed = np.concatenate((changed, moved[:j]))
     if changed.size > base.size:
-        changed = np.sort(changed)
+        changed = radix_sorted(changed)
     return changed, reward
