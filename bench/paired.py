@@ -1,0 +1,91 @@
+"""Game speed against a baseline checkout, the two played at once so that they share the hour.
+
+    python bench/paired.py --baseline-python OTHER/.venv/bin/python --model MODEL.schema
+                           [--games juggling:1000:400,random-target:1000:600,...] [--rounds 2]
+
+This 2-core machine's speed changes by 10-40 % from hour to hour, more than most speed-ups
+being measured, so runs of two versions one after the other compare the hours as much as the
+code. Here each game is `schemalang play MODEL VARIANT --seed S --max-frames F --json`, run by
+this checkout's Python and by ``--baseline-python`` (another checkout's environment) at the
+same time, one per core; the figure is the ratio of their game times (`wall_time`, start-up
+left out), per game and in all. Both must play the same game — score, frames and decisions —
+or the pair is reported as a mismatch: a speed-up is only a speed-up of the same decisions.
+Each game is first played for 30 frames by both, untimed, so that numba's caches are warm.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from dataclasses import dataclass
+
+DEFAULT_GAMES = "juggling:1000:400,random-target:1000:600,middle-wall:2000:800,standard:3:800"
+
+
+@dataclass(frozen=True)
+class GameSpec:
+    variant: str
+    seed: int
+    frames: int
+
+    @classmethod
+    def parse(cls, text: str) -> GameSpec:
+        variant, seed, frames = text.split(":")
+        return cls(variant, int(seed), int(frames))
+
+
+def start(python: str, model: str, game: GameSpec) -> subprocess.Popen:
+    command = [python, "-m", "schemalang", "play", model, game.variant, "--seed", str(game.seed)]
+    command += ["--max-frames", str(game.frames), "--json"]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+
+
+def episode_of(process: subprocess.Popen) -> dict:
+    out, _ = process.communicate()
+    if process.returncode:
+        sys.exit(f"a game failed (exit {process.returncode}): {' '.join(process.args)}")
+    return json.loads(out)["episodes"][0]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline-python", required=True, help="the other checkout's python")
+    parser.add_argument("--model", required=True)
+    parser.add_argument("--games", default=DEFAULT_GAMES, help="VARIANT:SEED:FRAMES,...")
+    parser.add_argument("--rounds", type=int, default=2)
+    args = parser.parse_args()
+    games = [GameSpec.parse(g) for g in args.games.split(",") if g]
+    print("| round | game | this (s) | baseline (s) | ratio | same game |")
+    print("|---|---|---|---|---|---|")
+    for game in games:  # warm the compiled kernels' caches of both checkouts
+        warm = GameSpec(game.variant, game.seed, 30)
+        runs = [
+            start(sys.executable, args.model, warm),
+            start(args.baseline_python, args.model, warm),
+        ]
+        for run in runs:
+            episode_of(run)
+    total_this = total_base = 0.0
+    for round_ in range(1, args.rounds + 1):
+        for game in games:
+            this_run = start(sys.executable, args.model, game)
+            base_run = start(args.baseline_python, args.model, game)
+            this, base = episode_of(this_run), episode_of(base_run)
+            same = all(this[k] == base[k] for k in ("score", "frames", "decisions"))
+            total_this += this["wall_time"]
+            total_base += base["wall_time"]
+            label = f"{game.variant} {game.seed} ({game.frames} frames)"
+            print(
+                f"| {round_} | {label} | {this['wall_time']:.2f} | {base['wall_time']:.2f} "
+                f"| {this['wall_time'] / base['wall_time']:.3f} | {'yes' if same else 'NO'} |"
+            )
+    print(
+        f"\nin all: {total_this:.1f} s against {total_base:.1f} s, "
+        f"ratio {total_this / total_base:.3f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
