@@ -30,16 +30,35 @@ class GameSpec:
     seed: int
     frames: int
 
-    @classmethod
-    def parse(cls, text: str) -> GameSpec:
-        variant, seed, frames = text.split(":")
-        return cls(variant, int(seed), int(frames))
+
+def game_list(text: str) -> list[GameSpec]:
+    """``VARIANT:SEED:FRAMES,...`` as games (argparse's type: a usage error otherwise)."""
+    games = []
+    for part in filter(None, text.split(",")):
+        try:
+            variant, seed, frames = part.split(":")
+            games.append(GameSpec(variant, int(seed), int(frames)))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{part!r} is not VARIANT:SEED:FRAMES") from None
+    if not games:
+        raise argparse.ArgumentTypeError("no games given")
+    return games
+
+
+def positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return value
 
 
 def start(python: str, model: str, game: GameSpec) -> subprocess.Popen:
     command = [python, "-m", "schemalang", "play", model, game.variant, "--seed", str(game.seed)]
     command += ["--max-frames", str(game.frames), "--json"]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    try:
+        return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+    except OSError as error:
+        sys.exit(f"cannot run {python}: {error.strerror}")
 
 
 def episode_of(process: subprocess.Popen) -> dict:
@@ -53,10 +72,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline-python", required=True, help="the other checkout's python")
     parser.add_argument("--model", required=True)
-    parser.add_argument("--games", default=DEFAULT_GAMES, help="VARIANT:SEED:FRAMES,...")
-    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument(
+        "--games", type=game_list, default=DEFAULT_GAMES, help="VARIANT:SEED:FRAMES,..."
+    )
+    parser.add_argument("--rounds", type=positive, default=2)
     args = parser.parse_args()
-    games = [GameSpec.parse(g) for g in args.games.split(",") if g]
+    games = args.games
     print("| round | game | this (s) | baseline (s) | ratio | same game |")
     print("|---|---|---|---|---|---|")
     for game in games:  # warm the compiled kernels' caches of both checkouts
