@@ -78,8 +78,6 @@ def main() -> None:
     parser.add_argument("--rounds", type=positive, default=2)
     args = parser.parse_args()
     games = args.games
-    print("| round | game | this (s) | baseline (s) | ratio | same game |")
-    print("|---|---|---|---|---|---|")
     for game in games:  # warm the compiled kernels' caches of both checkouts
         warm = GameSpec(game.variant, game.seed, 30)
         runs = [
@@ -88,6 +86,8 @@ def main() -> None:
         ]
         for run in runs:
             episode_of(run)
+    print("| round | game | this (s) | baseline (s) | ratio | same game |")
+    print("|---|---|---|---|---|---|")
     total_this = total_base = 0.0
     for round_ in range(1, args.rounds + 1):
         for game in games:
