@@ -128,6 +128,8 @@ class Network:
 
     # ------------------------------------------------------------------ evaluation
     def action_id(self, action: int | str | None) -> int:
+        if type(action) is int and 0 <= action < len(self.actions):
+            return action  # the common case first: a rollout asks at every step
         if action is None:
             return -1
         if isinstance(action, str):

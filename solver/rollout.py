@@ -35,6 +35,18 @@ class FiringsTracker:
         return self._firings.copy()
 
 
+def same_entries(a: np.ndarray, b: np.ndarray) -> bool:
+    """``np.array_equal`` of two flat boolean arrays, compared eight entries at a time (a
+    Standard state has 1.7 million: 0.5 ms a frame entry by entry)."""
+    if a.shape != b.shape:
+        return False
+    a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
+    whole = a.size - a.size % 8
+    return np.array_equal(a[:whole].view(np.uint64), b[:whole].view(np.uint64)) and bool(
+        np.array_equal(a[whole:], b[whole:])
+    )
+
+
 class Trajectory(Sequence[np.ndarray]):
     """States one step apart, kept as the first one and the entries each step changed: a
     state is a megabyte, a step changes a few dozen entries, and a rollout's states are
@@ -56,18 +68,30 @@ class Trajectory(Sequence[np.ndarray]):
     def __getitem__(self, index):
         if isinstance(index, slice):
             return [self[i] for i in range(*index.indices(len(self)))]
+        return self._walk_to(index).reshape(self._first.shape).copy()
+
+    def matches(self, index: int, state: np.ndarray) -> bool:
+        """Whether ``state`` is the state at ``index`` (``np.array_equal(self[index], state)``,
+        without building it: the agent asks at every frame)."""
+        if state.shape != self._first.shape:
+            return False
+        return same_entries(self._walk_to(index), state.reshape(-1))
+
+    def _walk_to(self, index: int) -> np.ndarray:
+        """The flat state at ``index``, not to be written into (the first state, or the
+        cursor moved there)."""
         if index < 0:
             index += len(self)
         if not 0 <= index < len(self):
             raise IndexError("trajectory index out of range")
         if index == 0:
-            return self._first.copy()
+            return self._first.reshape(-1)
         if self._cursor is None or index < self._cursor_at:
             self._cursor, self._cursor_at = self._first.reshape(-1).copy(), 0
         for entries, values in self._changes[self._cursor_at : index]:
             self._cursor[entries] = values
         self._cursor_at = index
-        return self._cursor.reshape(self._first.shape).copy()
+        return self._cursor
 
     def __iter__(self) -> Iterator[np.ndarray]:
         return (self[i] for i in range(len(self)))

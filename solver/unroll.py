@@ -14,7 +14,6 @@ groundings, then the next layer's unknown entries, their "stay" variables and th
 
 from __future__ import annotations
 
-import copy
 import functools
 import threading
 import time
@@ -155,8 +154,12 @@ class Firings:
         self.group_ptr = np.searchsorted(owner[groups], np.arange(n_attr + 1))
 
     def copy(self) -> Firings:
-        """An independent copy (updates replace the arrays, never write into them)."""
-        return copy.copy(self)
+        """An independent copy (updates replace the arrays, never write into them). Its
+        attributes copied by hand: ``copy.copy`` took 6 us a copy through the pickle
+        protocol against 2, and a rollout copies the firings at every step."""
+        twin = object.__new__(type(self))
+        twin.__dict__.update(self.__dict__)
+        return twin
 
     def literals(self, keys: np.ndarray) -> np.ndarray:
         """(n, width) extended flat entries of the literals of the groundings ``keys``."""

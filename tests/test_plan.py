@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Problem, Status
-from schemalang.solver.rollout import FiringsTracker, Imagination
+from schemalang.solver.rollout import FiringsTracker, Imagination, same_entries
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SOLVERS, SatSolver
 from schemalang.solver.unroll import Firings, Unrolled, prev_vars
@@ -176,6 +176,17 @@ def test_a_rollout_marks_where_a_watched_object_vanishes_unrewarded(case, data):
     assert all(np.array_equal(w[:-1], p) for w, p in zip(watched, plain, strict=True))
 
 
+@given(st.integers(0, 40), st.data())
+def test_flat_states_compare_equal_exactly_when_every_entry_does(size, data):
+    a = np.array(data.draw(st.lists(st.booleans(), min_size=size, max_size=size)), dtype=bool)
+    b = a.copy()
+    assert same_entries(a, b)
+    if size:
+        b[data.draw(st.integers(0, size - 1))] ^= True  # also in the tail beyond the last 8
+        assert not same_entries(a, b)
+    assert not same_entries(a, np.append(a, False))
+
+
 @SETTINGS
 @given(problems(), st.data())
 def test_a_rollout_gives_the_same_states_in_any_order_of_access(case, data):
@@ -189,6 +200,10 @@ def test_a_rollout_gives_the_same_states_in_any_order_of_access(case, data):
     assert len(states) == len(expected)
     order = data.draw(st.permutations(range(len(expected))))
     for i in order:  # backwards and forwards, each a fresh array the caller may change
+        assert states.matches(i, expected[i]), f"state {i}"
+        other = expected[i].copy()
+        other.reshape(-1)[data.draw(st.integers(0, other.size - 1))] ^= True
+        assert not states.matches(i, other), f"state {i} with an entry flipped"
         got = states[i]
         assert np.array_equal(got, expected[i]), f"state {i}"
         got[...] = ~got

@@ -135,7 +135,7 @@ class PlanningAgent:
     def _plan_still_holds(self, state: np.ndarray) -> bool:
         if not self._plan:
             return False
-        if np.array_equal(state, self._imagined[self._imagined_at]):
+        if self._imagined.matches(self._imagined_at, state):
             return True
         # departed: does the rest of the plan still do as well from here?
         n = len(self._plan)
@@ -391,9 +391,8 @@ class PlanningAgent:
 
     def _seen_before(self, state: np.ndarray) -> bool:
         """Whether ``state`` was observed before this episode (and remember it)."""
-        self._digest = digest = hashlib.blake2b(
-            np.packbits(state).tobytes(), digest_size=16
-        ).digest()
+        # sha256, not blake2b: 0.20 ms against 0.45 for a Standard frame's 217 kB of bits
+        self._digest = digest = hashlib.sha256(np.packbits(state).tobytes()).digest()
         if digest in self._seen:
             return True
         self._seen.add(digest)
