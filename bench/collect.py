@@ -5,7 +5,7 @@
 Prints the seconds per run and the rows made. A fixed workload that changes only with the
 collector: run it beside a timed learning job to tell a slow machine from a slow change
 (it took 2.9 s for 5,000 Mini frames on a quick hour of the 2-core development machine,
-4.2-5.4 s on a slow one).
+4.2-5.7 s on a slow one, in which the full protocol's training took 1.7 times as long).
 """
 
 from __future__ import annotations
