@@ -48,14 +48,16 @@ def play_episode(
     on_frame: Callable[[np.ndarray], None] | None = None,
     watch: Callable[[BreakoutEngine, float], None] | None = None,
     on_act: Callable[[np.ndarray, int], None] | None = None,
+    agent_class: type[PlanningAgent] = PlanningAgent,
 ) -> Episode:
     """One episode of ``env_name`` played by a fresh agent; ``on_frame`` sees every RGB frame,
     ``watch`` the engine (recording its events) and the reward, after the reset and after
-    every step, ``on_act`` each entity state the agent acted on and the action it chose."""
+    every step, ``on_act`` each entity state the agent acted on and the action it chose.
+    ``agent_class`` is the agent's class (a subclass that records more, for a benchmark)."""
     variant = resolve(env_name)
     limit = max_frames if max_frames is not None else variant.max_episode_steps
     env = make(variant.short, entities=True, deterministic=deterministic, max_episode_steps=limit)
-    agent = PlanningAgent(
+    agent = agent_class(
         network,
         horizon=horizon,
         solver=solver,
