@@ -192,9 +192,8 @@ class Problem:
             raise ValueError("the horizon must be at least 1")
         start = time.perf_counter()
         self.network = network
-        # the state's firings, kept for rollouts when vanishings are watched (the unrolling
-        # updates the ones it is given)
-        self._firings = firings.copy() if firings is not None and vanishing else None
+        # the state's firings, kept for rollouts (the unrolling updates the ones it is given)
+        self._firings = firings.copy() if firings is not None else None
         self._rollouts: dict[tuple[str, ...], tuple[int, ...]] = {}
         self.unrolled = Unrolled(network, state, horizon, max_groundings, firings)
         self.state = state
@@ -527,18 +526,29 @@ class Problem:
         unavoidable, kept = [], []
         complete, span = True, self.horizon
         idle = (self.network.actions[self._idle_action],) * self.horizon
+        # Whether idling takes a penalty is read off idling's rollout, the world that
+        # propagating its actions decides (the gates are full equivalences), so a penalty's
+        # cone is encoded only once a solve needs it: to keep avoided one that idling avoids
+        # when a later one is asked about. Most decisions ask about none (idling avoids every
+        # penalty it can), and encoding every step's cone for nothing had made them the
+        # costliest: Juggling's, out of budget at step 30 of 40 after 400,000 clauses.
+        idle_takes = self._idle_penalty_steps(self.horizon)
+        deferred: list[int] = []  # steps whose penalty idling avoids, not encoded yet
+        planned = False  # a plan that avoids more than idling was found
         for t in range(1, self.horizon + 1):
             if self._reach(t, deadline) < t:
                 span, complete = t - 1, not self.unrolled.out_of_time
                 break
-            p = self.penalty(t)
-            if p == -1:
+            possible = self._penalty_possible(t)
+            if possible == -1:
                 unavoidable.append(t)
-            if p <= 0:
+            if possible <= 0:
                 continue
-            if not self._played_takes(idle[:t], p):
-                kept.append(-p)  # avoided by idling, which every earlier choice allows
+            if t not in idle_takes:
+                deferred.append(t)  # avoided by idling, which every earlier choice allows
                 continue
+            kept.extend(self._kept_avoided(deferred))
+            p = self.penalty(t)
             answer = self.sat.solve([*kept, -p], **deadline.solver_limits())
             if answer is False:
                 kept.append(p)  # taken by every plan that keeps the earlier choices
@@ -555,20 +565,26 @@ class Problem:
                 )
             else:
                 self._with_slack(kept, p, t, deadline)
-            span = t
+            span, planned = t, True
             break
         else:  # idling avoids every penalty it can: idling, or the fewest vanishings
-            self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
             if self.vanishing:
+                kept.extend(self._kept_avoided(deferred))
+                self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
                 complete = self._fewest_vanishings(kept, span, deadline)
-        if not self.sat.has_model:  # take a model that keeps the choices made
-            self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
-        actions = self._actions(len(self.unrolled.steps))
+                planned = True
+        steps = len(self.unrolled.steps)
+        if planned:
+            if not self.sat.has_model:  # take a model that keeps the choices made
+                self._solve_trying(kept, [idle[:steps]], {"budget": None})
+            actions, penalties = self._actions(steps), self._penalties_in_model(span)
+        else:  # nothing avoids more than idling: idling, the model any solve here would give
+            actions, penalties = idle[:steps], tuple(t for t in idle_takes if t <= span)
         return self._finish(
             PlanResult(
                 Status.UNREACHABLE,
                 actions=actions,
-                penalties=self._penalties_in_model(span),
+                penalties=penalties,
                 unavoidable=tuple(unavoidable),
                 considered=span,
                 complete=complete,
@@ -576,14 +592,28 @@ class Problem:
             )
         )
 
-    def _played_takes(self, actions: Sequence[str], penalty: int) -> bool:
-        """Whether playing ``actions`` (up to the penalty's step) takes ``penalty``: with the
-        actions given, unit propagation decides the world."""
-        trial = [*self._action_literals(actions), penalty]
-        answer = self.sat.propagates(trial)
-        if answer is None:  # a backend that cannot propagate alone: the same, by a solve
-            answer = self.sat.solve(trial, None)
-        return bool(answer)
+    def _kept_avoided(self, deferred: list[int]) -> list[int]:
+        """The literals that keep the penalties at the ``deferred`` steps avoided, encoded now
+        in step order (the order they would have been met in); ``deferred`` is emptied."""
+        literals = [-self.penalty(t) for t in deferred]
+        deferred.clear()
+        return literals
+
+    def _penalty_possible(self, t: int) -> int:
+        """What the forward pass says of a penalty at step ``t`` (reached), without encoding
+        it: -1 one must happen, 0 none can, 1 one may."""
+        if t in self._penalty:
+            return max(-1, min(1, self._penalty[t]))
+        codes = self.unrolled.steps[t - 1].reward_var[self.negative]
+        if (codes == -2).any():
+            return -1
+        return int((codes > 0).any())
+
+    def _idle_penalty_steps(self, steps: int) -> tuple[int, ...]:
+        """The steps among 1..``steps`` at which idling takes a penalty, by rollout."""
+        firings = self._firings.copy() if self._firings is not None else None
+        _, rewards = rollout(self.network, self.state, [self._idle_action] * steps, firings)
+        return tuple(t for t, r in enumerate(rewards, 1) if r[self.negative].any())
 
     def _fewest_vanishings(
         self,

@@ -452,6 +452,17 @@ def test_a_penalty_idling_avoids_costs_no_search_and_the_scan_goes_on(monkeypatc
     assert cut.actions == ("noop",) * 3 and cut.penalties == ()
 
 
+def test_penalties_that_idling_avoids_are_not_encoded_until_a_search_needs_them():
+    """Idling's rollout says which penalties it takes; where it takes none that a plan could
+    avoid, the decision is idling with nothing encoded (each step's cone had been encoded,
+    and on Juggling that spent the decision's budget)."""
+    network, state = phantom_penalty_world()
+    with Planner(network, horizon=3).problem(state) as problem:
+        result = problem.avoid_earliest_penalties()
+        assert result.actions == ("noop",) * 3 and result.penalties == () and result.complete
+        assert result.stats.clauses_emitted == 0 and result.stats.solver_calls == 0
+
+
 def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
     """A mark rides right from cell 0 and falls off the end at step 6, a penalty, unless a
     `left` drops it quietly first; a `right` while it rides is a penalty at once. The
