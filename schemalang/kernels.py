@@ -570,3 +570,14 @@ def first_equal_rows(rows):
             if slot == capacity:
                 slot = 0
     return first
+
+
+@njit(cache=True, nogil=True)
+def count_cell_types(part, rows, hist):
+    """``hist[k, t] +=`` how many rows of ``part`` (those listed in ``rows``, or every row
+    where it is None) have type ``t`` at column ``k``: read in place, row by row."""
+    n = part.shape[0] if rows is None else rows.size
+    for i in range(n):
+        r = i if rows is None else rows[i]
+        for k in range(part.shape[1]):
+            hist[k, part[r, k]] += 1

@@ -10,9 +10,8 @@ from __future__ import annotations
 import numpy as np
 from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 
-from schemalang.kernels import BLOCK_BITS, group_rows, window_values
+from schemalang.kernels import BLOCK_BITS, count_cell_types, group_rows, window_values
 
-VALUES_BLOCK = 1 << 20  # entries of index arrays at a time in ``_type_counts``
 # Bytes of per-cell rare-row indexes kept (each learning worker builds its own): at least
 # RARE_ROWS_BUDGET, and at least RARE_ROWS_SHARE of the windows' own bytes. Every cell's index
 # together is about the windows' size at most (two bytes a row, rare types only), and one
@@ -123,19 +122,13 @@ class WindowFeatures:
         return self._totals
 
     def _type_counts(self) -> np.ndarray:
-        """int64 (window cells, types): how many rows have each type at each cell, counted a
-        block of rows at a time (a column read strides across the whole matrix)."""
+        """int64 (window cells, types): how many rows have each type at each cell."""
         w, n_types = self.windows, len(self.type_attrs)
-        hist = np.zeros(w.size * n_types, dtype=np.int64)
-        seeing = w.wide_row[w.wide_row >= 0]
-        for part, rows, first_cell in ((w.narrow, None, 0), (w.wide, seeing, w.narrow_size)):
-            offsets = (first_cell + np.arange(part.shape[1], dtype=np.int64)) * n_types
-            step = max(1, VALUES_BLOCK // max(part.shape[1], 1))
-            for start in range(0, len(part) if rows is None else len(rows), step):
-                block = slice(start, start + step)
-                keys = (part[block] if rows is None else part[rows[block]]) + offsets
-                hist += np.bincount(keys.ravel(), minlength=len(hist))
-        hist = hist.reshape(w.size, n_types)
+        hist = np.zeros((w.size, n_types), dtype=np.int64)
+        count_cell_types(w.narrow, None, hist[: w.narrow_size])
+        seeing = np.flatnonzero(w.wide_row >= 0)
+        if seeing.size:
+            count_cell_types(w.wide, w.wide_row[seeing], hist[w.narrow_size :])
         # the rows that do not see the wide part read UNSEEN_TYPE there
         hist[w.narrow_size :, UNSEEN_TYPE] += w.n_rows - len(seeing)
         return hist

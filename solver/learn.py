@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from schemalang.solver.features import WindowFeatures
@@ -175,15 +176,17 @@ class Learner:
         """Attributes whose value at t+1 ever differs from t (the others need no schema),
         derived attributes aside."""
         if self._changing is None:
-            ds = self.dataset
-            self._changing = []
-            for a in range(len(self.vocabulary)):
-                if self.vocabulary[a] in self.derived:
-                    continue
-                label, clear, _ = ds.labels(a)
-                if (label[clear] != ds.current(a)[clear]).any():
-                    self._changing.append(a)
+            self._changing = [
+                a
+                for a, key in enumerate(self.vocabulary)
+                if self.change_counts[a] and key not in self.derived
+            ]
         return list(self._changing)
+
+    @cached_property
+    def change_counts(self) -> np.ndarray:
+        """Per attribute, the rows whose clear label differs from its value at t."""
+        return self.dataset.changes()
 
     def learn_attribute(self, a: int) -> list[TargetReport]:
         ds, key = self.dataset, self.vocabulary[a]

@@ -12,6 +12,7 @@ from schemalang.kernels import (
     any_member,
     cells_near,
     clause_groups,
+    count_cell_types,
     digest_rows,
     digest_windows,
     first_equal_rows,
@@ -31,6 +32,20 @@ def test_any_member_is_the_members_or_at_each_cell(seed, n_members, n_cells, n_a
     cells = rng.integers(0, n_cells, n_asked)
     expected = flat[members[:, None] * n_cells + cells[None, :]].any(axis=0)
     assert np.array_equal(any_member(flat, members, cells, n_cells), expected)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 50), st.integers(1, 6), st.integers(1, 9))
+def test_cell_type_counts_are_the_column_histograms_of_the_rows(seed, n, width, n_types):
+    rng = np.random.default_rng(seed)
+    part = rng.integers(0, n_types, (n, width)).astype(np.uint16)
+    rows = rng.integers(0, max(n, 1), rng.integers(0, 20)) if n else np.zeros(0, np.int64)
+    for chosen in (None, rows):
+        hist = np.ones((width, n_types), dtype=np.int64)  # it adds to what is there
+        count_cell_types(part, chosen, hist)
+        picked = part if chosen is None else part[chosen]
+        expected = 1 + np.stack([np.bincount(c, minlength=n_types) for c in picked.T])
+        assert np.array_equal(hist, expected)
 
 
 @settings(max_examples=60, deadline=None)

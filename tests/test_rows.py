@@ -93,6 +93,9 @@ def test_contradictions_take_the_majority_and_ties_are_dropped():
     b_rows = np.flatnonzero(data.current(B))
     assert not clear_b[b_rows].any()  # one "stays", one "moves": a tie, dropped
     assert contradictory >= 1 and contradictory_b >= 1
+    # every row that sees a change was followed by two cell types: a's majority is a change,
+    # b's ties are not
+    assert (data.changes() > 0).tolist() == [True, True, False]
 
 
 def test_unpredictable_steps_make_no_rows_and_are_counted():
@@ -247,6 +250,7 @@ def test_columns_labels_and_feature_totals_match_their_definitions():
         assert np.array_equal(label, yes > no) and np.array_equal(clear, yes != no), a
         assert contradictory == ((yes > 0) & (no > 0)).sum(), a
         assert np.array_equal(data.current(a), attrs[full[:, data.centre], a]), a
+        assert data.changes()[a] == (label[clear] != data.current(a)[clear]).sum(), a
     features = WindowFeatures(data.windows, data.actions, attrs, 3)
     per_cell = np.stack([attrs[full[:, k]].sum(axis=0) for k in range(data.windows.size)])
     expected = np.concatenate([per_cell.ravel(), np.bincount(data.actions, minlength=3)])
