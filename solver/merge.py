@@ -62,12 +62,14 @@ def _append_rows(buffer: RowBuffer, source: np.ndarray, rows: np.ndarray, remap:
         buffer.append(remap[source[rows[start : start + BLOCK_ROWS]]])
 
 
-def merge_datasets(parts: Iterable[Dataset], rows: int | None = None) -> Dataset:
+def merge_datasets(
+    parts: Iterable[Dataset], rows: int | None = None, n_parts: int | None = None
+) -> Dataset:
     """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
     read one at a time, and their windows copied into chunked buffers as they come: at the peak
     the merged rows and one part are in memory, not every part and a copy of them. ``rows``,
     the parts' rows in all if known, sizes the digest index once (growing, it briefly holds
-    two copies)."""
+    two copies); else ``n_parts`` times the first part's rows, if the parts are counted."""
     parts = iter(parts)
     first = next(parts)
     size, window, wide_attributes = first.windows.size, first.window, first.wide_attributes
@@ -79,7 +81,8 @@ def merge_datasets(parts: Iterable[Dataset], rows: int | None = None) -> Dataset
     quiet = [np.flatnonzero(first.quiet_rows)]
     # the merged rows' digests: a part's rows are looked up in one compiled pass (sorted
     # digests, re-sorted as each part added rows, took 7 of a 100k-frame merge's 12 s)
-    index = DigestTable((rows or first.windows.n_rows * GROWTH) / MAX_LOAD)
+    expected = rows or first.windows.n_rows * (n_parts or GROWTH)
+    index = DigestTable(expected / MAX_LOAD)
     index.add(row_digests(first.windows, first.actions), np.arange(first.windows.n_rows))
     narrow.append(first.windows.narrow)
     wide.append(first.windows.wide)

@@ -188,14 +188,27 @@ def collect_rows(
                     pool.submit(_collect_to_file, job, path)
                     for job, path in zip(jobs, paths, strict=True)
                 ]
-                while not all(f.done() for f in futures):
-                    wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
-                    if progress:
-                        progress(min(int(_PROGRESS.value), frames))
-                rows = sum(f.result() for f in futures)  # raises what a worker raised
+
+                def finished_parts():
+                    """The parts in order, each as soon as its stream is done: the merge runs
+                    while the last streams are still played, on the core a worker left."""
+                    for future, path in zip(futures, paths, strict=True):
+                        while not future.done():
+                            wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
+                            for failed in (f for f in futures if f.done() and f.exception()):
+                                failed.result()  # raises what a worker raised, at once
+                            if progress:
+                                progress(min(int(_PROGRESS.value), frames))
+                        future.result()
+                        part = load_dataset(path)
+                        path.unlink()
+                        yield part
+
+                merged = merge_datasets(finished_parts(), n_parts=len(jobs))
+                if progress:
+                    progress(frames)
         finally:
             _PROGRESS = None
-        merged = merge_datasets((load_dataset(path) for path in paths), rows)
     release_freed_memory()
     return merged
 
