@@ -62,14 +62,12 @@ def _append_rows(buffer: RowBuffer, source: np.ndarray, rows: np.ndarray, remap:
         buffer.append(remap[source[rows[start : start + BLOCK_ROWS]]])
 
 
-def merge_datasets(
-    parts: Iterable[Dataset], rows: int | None = None, n_parts: int | None = None
-) -> Dataset:
+def merge_datasets(parts: Iterable[Dataset], n_parts: int | None = None) -> Dataset:
     """One dataset holding every part's rows, outcomes and steps (parts in order). Parts are
-    read one at a time, and their windows copied into chunked buffers as they come: at the peak
-    the merged rows and one part are in memory, not every part and a copy of them. ``rows``,
-    the parts' rows in all if known, sizes the digest index once (growing, it briefly holds
-    two copies); else ``n_parts`` times the first part's rows, if the parts are counted."""
+    read one at a time, as they come (they may still be being collected), and their windows
+    copied into chunked buffers: at the peak the merged rows and one part are in memory, not
+    every part and a copy of them. The digest index is sized once for ``n_parts`` times the
+    first part's rows, if the parts are counted (growing, it briefly holds two copies)."""
     parts = iter(parts)
     first = next(parts)
     size, window, wide_attributes = first.windows.size, first.window, first.wide_attributes
@@ -81,8 +79,7 @@ def merge_datasets(
     quiet = [np.flatnonzero(first.quiet_rows)]
     # the merged rows' digests: a part's rows are looked up in one compiled pass (sorted
     # digests, re-sorted as each part added rows, took 7 of a 100k-frame merge's 12 s)
-    expected = rows or first.windows.n_rows * (n_parts or GROWTH)
-    index = DigestTable(expected / MAX_LOAD)
+    index = DigestTable(first.windows.n_rows * (n_parts or GROWTH) / MAX_LOAD)
     index.add(row_digests(first.windows, first.actions), np.arange(first.windows.n_rows))
     narrow.append(first.windows.narrow)
     wide.append(first.windows.wide)

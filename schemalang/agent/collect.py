@@ -175,7 +175,7 @@ def collect_rows(
         for job in jobs:
             parts.append(_collect_stream(*job, progress=counted))
             done += job[1]
-        return parts[0] if len(parts) == 1 else merge_datasets(parts)
+        return parts[0] if len(parts) == 1 else merge_datasets(parts, n_parts=len(parts))
     global _PROGRESS
     context = multiprocessing.get_context("fork")
     _PROGRESS = context.Value("q", 0)
