@@ -279,6 +279,25 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
 
 
+def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchanged(
+    tmp_path, monkeypatch
+):
+    from schemalang.agent import evaluation
+
+    model = tmp_path / "model.schema"
+    model.write_text(EXAMPLE.read_text())
+    loads, load = [], schemalang.load
+    monkeypatch.setattr(schemalang, "load", lambda path: loads.append(path) or load(path))
+    evaluation._parsed.cache_clear()
+    first = evaluation._network(model, "standard")
+    second = evaluation._network(model, "juggling")
+    assert len(loads) == 1 and first.program is second.program
+    model.write_text(EXAMPLE.read_text().replace("schema ", "schema  ", 1))  # edited
+    evaluation._network(model, "standard")
+    assert len(loads) == 2
+    evaluation._parsed.cache_clear()
+
+
 def test_line_plot_is_a_png(tmp_path):
     path = tmp_path / "curve.png"
     write_line_plot(path, {"score": [(1000, 1.0), (2000, 3.5)]})

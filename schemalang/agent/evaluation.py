@@ -11,6 +11,7 @@ resumes where it stopped (and ``models`` skips training altogether).
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import statistics
@@ -104,7 +105,17 @@ def _learn(env: str, frames: int, seed: int, policy: str, path: Path, log, worke
 
 
 def _network(model: Path, variant: str):
-    return schemalang.compile_program(schemalang.load(model), vocabulary_of(variant))
+    stat = model.stat()
+    program = _parsed(model.resolve(), stat.st_mtime_ns, stat.st_size)
+    return schemalang.compile_program(program, vocabulary_of(variant))
+
+
+@functools.lru_cache(maxsize=16)
+def _parsed(model: Path, mtime_ns: int, size: int) -> schemalang.Program:
+    """The parsed model file, kept per process while the file is unchanged: the protocol plays
+    some 100 games with 12 models, and parsing a learned model (1-1.6 MB) takes 4 s where
+    compiling it takes 0.13; a process parses each model once (~26 MB each)."""
+    return schemalang.load(model)
 
 
 @dataclass(frozen=True)
