@@ -198,6 +198,16 @@ def update_firings(
             nowhere = gate_b < n_attr and true_count[gate_b] == 0
             if nowhere and beyond[gate_b] != beyond[n_attr]:
                 continue  # false on the screen and beyond it: every gate of the group fails
+            if gate_b == n_attr:
+                # one-literal schemas (their gate is padding): the entry that turned true is
+                # their whole body, so they start wherever on screen; some 670 of a Juggling
+                # step's ~680 starting groundings ("moving[vx,vy]@(dx,dy) -> not brick[i,j]")
+                for o in range(gate_first[group_first[k]], gate_first[group_first[k + 1]]):
+                    row, col = row0 - occ_drow[o], col0 - occ_dcol[o]
+                    if 0 <= row < height and 0 <= col < width:
+                        on[n_on] = occ_schema[o] * cells + row * width + col
+                        n_on += 1
+                continue
             for g in range(group_first[k], group_first[k + 1]):
                 r, c = row0 + gate_drow[g], col0 + gate_dcol[g]
                 if nowhere and 0 <= r < height and 0 <= c < width:
