@@ -201,7 +201,7 @@ class Imagination:
             shared += 1
         if stops is not None:
             for t in range(shared):
-                if self.rewards[t][stops].any():
+                if _any_at(self.rewards[t], stops):
                     return self.rewards[: t + 1]
         if shared == len(ids):
             return self.rewards[:shared]
@@ -211,7 +211,7 @@ class Imagination:
             adopted = self._adopt(branch, ids) if branch is not None else 0
             for reward in self.rewards[t : t + adopted]:
                 t += 1
-                if stops is not None and reward[stops].any():
+                if stops is not None and _any_at(reward, stops):
                     return self.rewards[:t]
             if adopted:
                 branch = None  # followed as far as it agrees
@@ -224,7 +224,7 @@ class Imagination:
                 ):
                     branch = None  # the states part
             t += 1
-            if stops is not None and reward[stops].any():
+            if stops is not None and _any_at(reward, stops):
                 break
         return list(self.rewards)
 
@@ -276,20 +276,27 @@ def rollout(
             reward = np.append(reward, was_present > 0 and present == 0 and not reward.any())
         states.append_change(changed, run.flat[changed])
         rewards.append(reward)
-        if stops is not None and reward[stops].any():
+        if stops is not None and _any_at(reward, stops):
             break
     return states, rewards
 
 
 def _stopping_rewards(
     network: Network, until_reward: bool | np.ndarray, vanishing: bool
-) -> np.ndarray | None:
-    """The mask of a step's reward entries that end a rollout (None: none does); a vanishing
-    ends it whenever any reward would."""
+) -> list[int] | None:
+    """The indices of a step's reward entries that end a rollout (None: none does); a
+    vanishing ends it whenever any reward would."""
     if until_reward is False:
         return None
     n = len(network.rewards)
     mask = np.ones(n, dtype=bool) if until_reward is True else np.asarray(until_reward, bool)
     if mask.shape != (n,):
         raise ValueError(f"until_reward: a mask over the {n} rewards, not of shape {mask.shape}")
-    return np.append(mask, True) if vanishing else mask
+    return np.flatnonzero(np.append(mask, True) if vanishing else mask).tolist()
+
+
+def _any_at(reward: np.ndarray, indices: list[int]) -> bool:
+    """``reward[indices].any()`` for a step's few reward entries, without numpy's per-call
+    cost (1.7 us against 0.3): rollouts ask it at every step, ~300,000 times a Juggling game."""
+    values = reward.tolist()
+    return any(values[i] for i in indices)

@@ -269,13 +269,13 @@ class PlanningAgent:
             steps per step, the first one), None if no step is rewarded; and the penalty's
             step, None if none is taken."""
             rewards = played(actions, self.aim, self.negative)
-            hits = [
-                t
-                for t, r in enumerate(rewards, start=1)
-                if r[self.positive].any() and not r[self.negative].any()
-            ]
-            penalty = len(rewards) if rewards and rewards[-1][self.negative].any() else None
-            return ((Fraction(len(hits), len(rewards)), hits[0]) if hits else None), penalty
+            if not rewards:
+                return None, None
+            table = np.array(rewards)  # one array, not two numpy calls a step
+            hits = np.flatnonzero(table[:, self.positive].any(1) & ~table[:, self.negative].any(1))
+            penalty = len(rewards) if table[-1, self.negative].any() else None
+            rate = (Fraction(hits.size, len(rewards)), int(hits[0]) + 1) if hits.size else None
+            return rate, penalty
 
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
         reach = max(self.aim, horizon)
