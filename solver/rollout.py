@@ -297,6 +297,7 @@ def _stopping_rewards(
 
 def _any_at(reward: np.ndarray, indices: list[int]) -> bool:
     """``reward[indices].any()`` for a step's few reward entries, without numpy's per-call
-    cost (1.7 us against 0.3): rollouts ask it at every step, ~300,000 times a Juggling game."""
+    cost (1.7 us against 0.3): rollouts ask it at every step, ~300,000 times in 1,000 frames
+    of Juggling."""
     values = reward.tolist()
     return any(values[i] for i in indices)
