@@ -96,26 +96,31 @@ class Firings:
         n_attr, height, width = state.shape
         self.cells, self.width, self.height, self.n_attr = height * width, width, height, n_attr
         self.TRUE, self.FALSE = n_attr * self.cells, n_attr * self.cells + 1
+        self.lit_attr, self.lit_drow, self.lit_dcol = self._literal_tables(network)
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
         # so that most candidates are rejected on the first column
         self.true_count = np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr)
         counts = np.append(self.true_count, 0)
-        rarity = np.where(
-            network.lit_attr < n_attr, counts[network.lit_attr], np.iinfo(np.int64).max
-        )
+        rarity = np.where(self.lit_attr < n_attr, counts[self.lit_attr], np.iinfo(np.int64).max)
         by_rarity = np.argsort(rarity, axis=1, kind="stable")
-        self.test_attr = np.take_along_axis(network.lit_attr, by_rarity, axis=1)
-        self.test_drow = np.take_along_axis(network.lit_drow, by_rarity, axis=1)
-        self.test_dcol = np.take_along_axis(network.lit_dcol, by_rarity, axis=1)
+        self.test_attr = np.take_along_axis(self.lit_attr, by_rarity, axis=1)
+        self.test_drow = np.take_along_axis(self.lit_drow, by_rarity, axis=1)
+        self.test_dcol = np.take_along_axis(self.lit_dcol, by_rarity, axis=1)
         self._index_occurrences()
         self.beyond = np.where(np.append(network.outside, True), self.TRUE, self.FALSE)
         fired = network.fire_schemas(state, np.arange(len(network.schemas)))
-        keys = fired.schema * self.cells + fired.row * width + fired.col
-        order = np.argsort(keys)
-        self.keys = keys[order]
-        self.lits = self.literals(self.keys)
+        keys = np.sort(fired.schema * self.cells + fired.row * width + fired.col)
+        lits = self.literals(keys)
+        holds = extended_flat(state)[lits].all(axis=1)  # the tables' own literals, if any
+        self.keys, self.lits = keys[holds], lits[holds]
         # shared by copies, so two threads must not update copies at once; all false between updates
         self._scratch = np.zeros(self.FALSE + 1, dtype=bool)
+
+    @staticmethod
+    def _literal_tables(network: Network) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per schema, the (attribute, row offset, column offset) of the literals a grounding
+        needs to be kept: the network's own (padded with ``n_attr``, always true)."""
+        return network.lit_attr, network.lit_drow, network.lit_dcol
 
     def _index_occurrences(self) -> None:
         """Every literal occurrence by attribute (``occ_*``, ``occ_ptr``), and within an
@@ -127,9 +132,9 @@ class Firings:
         one gate attribute (``group_attr``, ``group_ptr`` per attribute, ``group_first`` per
         group into the gates): a group whose attribute is nowhere true is passed over whole
         (three of five gates a Juggling step visits)."""
-        net, n_attr = self.network, self.n_attr
-        k, j = np.nonzero(net.lit_attr < n_attr)
-        attr, drow, dcol = net.lit_attr[k, j], net.lit_drow[k, j], net.lit_dcol[k, j]
+        n_attr = self.n_attr
+        k, j = np.nonzero(self.lit_attr < n_attr)
+        attr, drow, dcol = self.lit_attr[k, j], self.lit_drow[k, j], self.lit_dcol[k, j]
         tests = np.stack([self.test_attr, self.test_drow, self.test_dcol])  # (3, schemas, width)
         tests = np.concatenate([tests, np.zeros((3, len(tests[0]), 1), np.int64)], axis=2)
         tests[0, :, -1] = n_attr  # a schema with one literal: its gate is always true
@@ -163,14 +168,14 @@ class Firings:
 
     def literals(self, keys: np.ndarray) -> np.ndarray:
         """(n, width) extended flat entries of the literals of the groundings ``keys``."""
-        net, n_attr, cells, width = self.network, self.n_attr, self.cells, self.width
+        n_attr, cells, width = self.n_attr, self.cells, self.width
         schema, target = np.divmod(keys, cells)
-        attrs = net.lit_attr[schema]
-        rows = (target // width)[:, None] + net.lit_drow[schema]
-        cols = (target % width)[:, None] + net.lit_dcol[schema]
+        attrs = self.lit_attr[schema]
+        rows = (target // width)[:, None] + self.lit_drow[schema]
+        cols = (target % width)[:, None] + self.lit_dcol[schema]
         on_screen = (rows >= 0) & (rows < self.height) & (cols >= 0) & (cols < width)
         real = attrs < n_attr
-        beyond = np.where(np.append(net.outside, True)[attrs], self.TRUE, self.FALSE)
+        beyond = np.where(np.append(self.network.outside, True)[attrs], self.TRUE, self.FALSE)
         flat = np.where(on_screen & real, attrs * cells + rows * width + cols, beyond)
         index_type = np.int32 if self.FALSE < 2**31 else np.int64
         return np.where(real, flat, self.TRUE).astype(index_type)
@@ -181,7 +186,6 @@ class Firings:
         turned true may start (it cannot have fired before)."""
         if not changed.size:
             return
-        net = self.network
         self.keys, self.lits, self.true_count = update_firings(
             changed.astype(np.int64, copy=False),
             flat,
@@ -205,9 +209,9 @@ class Firings:
             self.test_attr,
             self.test_drow,
             self.test_dcol,
-            net.lit_attr,
-            net.lit_drow,
-            net.lit_dcol,
+            self.lit_attr,
+            self.lit_drow,
+            self.lit_dcol,
             self.beyond,
             self.true_count,
         )

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Problem, Status
-from schemalang.solver.rollout import FiringsTracker, Imagination, same_entries
+from schemalang.solver.rollout import FiringsTracker, Imagination, RolloutFirings, same_entries
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SOLVERS, SatSolver
 from schemalang.solver.unroll import Firings, Unrolled, prev_vars
@@ -20,6 +20,7 @@ from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
 from schemalang.errors import UsageError
+from schemalang.network import DEACTIVATE
 
 DECLS = (
     "attribute a, b, wall\naction noop, left, right\nreward r = +1\nreward pain = -1\n"
@@ -271,21 +272,33 @@ def test_unrollings_stepped_in_turn_equal_unrollings_stepped_alone(case, other):
 
 
 @SETTINGS
-@given(problems(), st.data())
-def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, data):
+@given(problems(), st.sampled_from([Firings, RolloutFirings]), st.data())
+def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind, data):
     program, state, _ = case
     network = compile_program(program)
     bits = st.lists(st.booleans(), min_size=state.size, max_size=state.size)
-    tracker = FiringsTracker(network)
+    tracker = FiringsTracker(network, kind)
     for _ in range(3):
         tracker.at(state)
         state = np.array(data.draw(bits)).reshape(state.shape)
-        carried, fresh = tracker.at(state), Firings(network, state)
+        carried, fresh = tracker.at(state), kind(network, state)
         assert np.array_equal(carried.keys, fresh.keys)
         assert np.array_equal(carried.lits, fresh.lits)
         # a rollout or a plan that starts from the carried firings sees the same world
         states, _ = incremental_rollout(network, state, ["left", "noop"], carried)
         assert np.array_equal(states[1], network.predict(state, "left")[0])
+
+
+@SETTINGS
+@given(problems())
+def test_rollout_firings_are_the_firings_less_deactivations_of_false_entries(case):
+    program, state, _ = case
+    network = compile_program(program)
+    every, kept = Firings(network, state), RolloutFirings(network, state)
+    schema, cell = np.divmod(every.keys, every.cells)
+    head = network.head_index[schema] * every.cells + cell
+    idle = (network.head_kind[schema] == DEACTIVATE) & ~state.reshape(-1)[head]
+    assert np.array_equal(kept.keys, every.keys[~idle])
 
 
 @SETTINGS

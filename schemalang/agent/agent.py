@@ -23,7 +23,13 @@ import numpy as np
 
 from schemalang.network import Network
 from schemalang.solver.plan import Budget, Planner, Status
-from schemalang.solver.rollout import FiringsTracker, Imagination, Trajectory, rollout
+from schemalang.solver.rollout import (
+    FiringsTracker,
+    Imagination,
+    RolloutFirings,
+    Trajectory,
+    rollout,
+)
 from schemalang.solver.sat import DEFAULT_SOLVER
 from schemalang.solver.work import WorkBudget
 
@@ -83,7 +89,9 @@ class PlanningAgent:
         self.positive = network.reward_values > 0
         self.negative = network.reward_values < 0
         self.stats = AgentStats()
-        self._tracker = FiringsTracker(network)  # every rollout and unrolling starts from it
+        # every unrolling starts from the first, every rollout from the second
+        self._tracker = FiringsTracker(network)
+        self._rollout_tracker = FiringsTracker(network, RolloutFirings)
         self.reset()
 
     def reset(self) -> None:
@@ -248,7 +256,7 @@ class PlanningAgent:
         the horizon, played for the aim: a ball falling from afar towards a raised paddle has
         its catch decided some 20 steps before the floor, where the penalty comes into the
         horizon, and the paddle may need 40 steps to get there."""
-        imagination = Imagination(self.network, state, self._tracker.at(state))
+        imagination = Imagination(self.network, state, self._rollout_tracker.at(state))
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
 
@@ -371,7 +379,7 @@ class PlanningAgent:
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
         limit = max(self.aim, self.planner.horizon)
-        firings = self._tracker.at(state)
+        firings = self._rollout_tracker.at(state)
 
         def played(actions: list[int]):
             idle = [noop] * (limit - len(actions))
@@ -414,7 +422,7 @@ class PlanningAgent:
         """The network's rollout of ``plan`` from ``state`` and then of idling for another
         horizon: states and rewards per step."""
         idle = [self._noop] * self.planner.horizon
-        return self.planner.imagine(state, plan + idle, self._tracker.at(state))
+        return self.planner.imagine(state, plan + idle, self._rollout_tracker.at(state))
 
     def _until_in_sight(self, n: int, rewards: list[np.ndarray]) -> int:
         """Frames until the first reward or penalty the network foresees after the ``n``
