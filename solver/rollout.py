@@ -253,6 +253,46 @@ class Imagination:
         return list(self.rewards)
 
 
+class KeptRollouts:
+    """Plays of "these actions, then idling" from one :class:`Imagination`, each sequence kept
+    as played to ``reach`` steps or to its first ``stops`` reward (a penalty, say): a shorter
+    question, or one that stops at more rewards, is read from that instead of played again.
+    The aim asks of each candidate its first event over the horizon and over the aim, and its
+    rewards up to its first penalty; the imagination shares only a play's common beginning
+    with the play before, so each question cost a rollout (a sixth of the aim's steps)."""
+
+    def __init__(self, imagination: Imagination, idle: int, reach: int, stops: np.ndarray):
+        self.imagination, self.idle, self.reach = imagination, idle, reach
+        self.stops = np.asarray(stops, dtype=bool)
+        self._kept: dict[tuple[int, ...], list[np.ndarray]] = {}
+
+    def play(
+        self, actions: Sequence[int], limit: int, until: bool | np.ndarray, keep: bool = False
+    ) -> list[np.ndarray]:
+        """``imagination.play(actions + idling up to limit steps, until)``; with ``keep``, the
+        sequence is played to ``reach`` first (once) and kept."""
+        actions = list(actions)
+        key = tuple(actions)
+        while key and key[-1] == self.idle:
+            key = key[:-1]
+        if keep and key not in self._kept:
+            idling = [self.idle] * (self.reach - len(key))
+            self._kept[key] = self.imagination.play([*key, *idling], self.stops)
+        length = max(limit, len(actions))  # the steps asked for: the actions, then idling
+        if until is True or until is False:
+            stops = np.full(self.stops.size, until)
+        else:
+            stops = np.asarray(until, dtype=bool)
+        full = self._kept.get(key)
+        if full is None or length > max(self.reach, len(key)) or (self.stops & ~stops).any():
+            idling = [self.idle] * (limit - len(actions))
+            return self.imagination.play(actions + idling, until)
+        for t, reward in enumerate(full[:length], 1):
+            if reward[stops].any():
+                return full[:t]
+        return full[:length]
+
+
 @dataclass
 class _Branch:
     """Steps undone by :meth:`Imagination.rewind`, from the state after ``start`` steps:

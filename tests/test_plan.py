@@ -12,7 +12,13 @@ from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
 from schemalang.solver.plan import Planner, Problem, Status
-from schemalang.solver.rollout import FiringsTracker, Imagination, RolloutFirings, same_entries
+from schemalang.solver.rollout import (
+    FiringsTracker,
+    Imagination,
+    KeptRollouts,
+    RolloutFirings,
+    same_entries,
+)
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SOLVERS, SatSolver
 from schemalang.solver.unroll import Firings, Unrolled, prev_vars
@@ -162,6 +168,27 @@ def test_plays_that_share_their_beginnings_reward_as_rollouts_from_scratch(case,
         # the state is the one after the path (the play, or more that it shares)
         states, _ = incremental_rollout(network, state, imagination.path)
         assert np.array_equal(imagination.flat[:-2].reshape(state.shape), states[-1])
+
+
+@SETTINGS
+@given(problems(), st.data())
+def test_kept_rollouts_answer_as_rollouts_from_scratch(case, data):
+    """Questions read from a kept play (shorter, or stopping at more rewards) and questions
+    played afresh both give a fresh rollout's rewards."""
+    program, state, horizon = case
+    network = compile_program(program)
+    negative = network.reward_values < 0
+    reach = data.draw(st.integers(1, 3 * horizon))
+    kept = KeptRollouts(Imagination(network, state), 0, reach, negative)
+    untils = st.sampled_from([False, True, negative, network.reward_values > 0])
+    for _ in range(data.draw(st.integers(1, 8))):
+        actions = data.draw(st.lists(st.integers(0, 2), max_size=horizon + 2))
+        limit, until = data.draw(st.integers(0, 3 * horizon)), data.draw(untils)
+        answer = kept.play(actions, limit, until, keep=data.draw(st.booleans()))
+        played = actions + [0] * (limit - len(actions))
+        _, expected = incremental_rollout(network, state, played, until_reward=until)
+        assert len(answer) == len(expected)
+        assert all(np.array_equal(a, b) for a, b in zip(answer, expected, strict=True))
 
 
 @SETTINGS

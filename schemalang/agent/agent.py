@@ -26,6 +26,7 @@ from schemalang.solver.plan import Budget, Planner, Status
 from schemalang.solver.rollout import (
     FiringsTracker,
     Imagination,
+    KeptRollouts,
     RolloutFirings,
     Trajectory,
     rollout,
@@ -259,14 +260,22 @@ class PlanningAgent:
         imagination = Imagination(self.network, state, self._rollout_tracker.at(state))
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
+        longest, horizon = max(self.AIM_MOVES), self.planner.horizon
+        reach = max(self.aim, horizon)
+        # every question the aim asks of a candidate answered from one rollout of it
+        kept = KeptRollouts(imagination, noop, reach, self.negative)
 
-        def played(actions: list[int], limit: int, until: bool | np.ndarray) -> list[np.ndarray]:
+        def played(
+            actions: list[int], limit: int, until: bool | np.ndarray, keep: bool = False
+        ) -> list[np.ndarray]:
             """The rewards per step of ``actions`` then idling, up to ``limit`` steps."""
-            return imagination.play(actions + [noop] * (limit - len(actions)), until)
+            return kept.play(actions, limit, until, keep)
 
-        def first_event(actions: list[int], limit: int) -> tuple[int, bool] | None:
+        def first_event(
+            actions: list[int], limit: int, keep: bool = False
+        ) -> tuple[int, bool] | None:
             """(step, positive) of the first reward or penalty of ``actions`` then idling."""
-            rewards = played(actions, limit, True)
+            rewards = played(actions, limit, True, keep)
             if not rewards or not rewards[-1].any():
                 return None
             last = rewards[-1]
@@ -276,7 +285,7 @@ class PlanningAgent:
             """Of ``actions`` then idling, up to the first penalty or ``aim`` steps: (rewarded
             steps per step, the first one), None if no step is rewarded; and the penalty's
             step, None if none is taken."""
-            rewards = played(actions, self.aim, self.negative)
+            rewards = played(actions, self.aim, self.negative, keep=True)
             if not rewards:
                 return None, None
             table = np.array(rewards)  # one array, not two numpy calls a step
@@ -285,14 +294,12 @@ class PlanningAgent:
             rate = (Fraction(hits.size, len(rewards)), int(hits[0]) + 1) if hits.size else None
             return rate, penalty
 
-        longest, horizon = max(self.AIM_MOVES), self.planner.horizon
-        reach = max(self.aim, horizon)
-        base = first_event(plan, reach)
+        base = first_event(plan, reach, keep=True)
 
         def matters(limit: int) -> bool:
             """Whether the plan, idling and the longest moves meet different first events
             within ``limit`` steps."""
-            probes = {first_event([a] * longest, limit) for a in [noop, *moves]}
+            probes = {first_event([a] * longest, limit, keep=True) for a in [noop, *moves]}
             return len(probes | {base if base and base[0] <= limit else None}) > 1
 
         soon = base is not None and base[0] <= horizon  # the same event soon, whatever is done
