@@ -9,40 +9,24 @@ from dataclasses import dataclass
 
 import numpy as np
 from schemalang.solver.step_kernel import rollout_step
-from schemalang.solver.unroll import Firings, StepScratch, derived_arrays, extended_flat
+from schemalang.solver.unroll import (
+    EffectiveFirings,
+    Firings,
+    StepScratch,
+    derived_arrays,
+    extended_flat,
+)
 
-from schemalang.network import DEACTIVATE, Network
-
-
-class RolloutFirings(Firings):
-    """The firings that can change a known state: those of :class:`Firings` but for a
-    deactivation of an entry that is false already (``a(c, t) ∧ ¬Deact`` is false whatever
-    it does), kept out by reading the head entry as one more literal. A rollout steps a known
-    state, so it gets the same steps from these; a ball's ``moving[vx,vy]@(dx,dy) -> not
-    brick[i,j]`` groundings over empty cells were half of a Juggling state's firings, and
-    each ball step stopped and started some 440 of them. The forward pass keeps the whole
-    :class:`Firings`: its groundings are variables of the encoding, which they number."""
-
-    @staticmethod
-    def _literal_tables(network: Network) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n_attr = len(network.attributes)
-        deactivation = network.head_kind == DEACTIVATE
-        head = np.where(deactivation, network.head_index, n_attr)[:, None]
-        at_target = np.zeros_like(head)
-        return (
-            np.hstack((network.lit_attr, head)),
-            np.hstack((network.lit_drow, at_target)),
-            np.hstack((network.lit_dcol, at_target)),
-        )
+from schemalang.network import Network
 
 
 class FiringsTracker:
     """The firings of the last state asked about, carried to the next one by the entries that
     differ (consecutive frames differ in a few hundred of a million entries): what a planning
     agent hands to every rollout and unrolling instead of evaluating every grounding afresh.
-    ``kind`` is :class:`Firings` for unrollings, :class:`RolloutFirings` for rollouts only."""
+    ``kind`` :class:`Firings` tracks every firing (a reference for tests)."""
 
-    def __init__(self, network: Network, kind: type[Firings] = Firings):
+    def __init__(self, network: Network, kind: type[Firings] = EffectiveFirings):
         self.network = network
         self.kind = kind
         self._flat: np.ndarray | None = None
@@ -152,7 +136,7 @@ class Imagination:
         self.changes: list[np.ndarray] = []  # per step, the entries it flipped (sorted)
         self.rewards: list[np.ndarray] = []  # per step
         # per step t, the firings of the state after t steps, computed when first needed
-        self._firings = [firings if firings is not None else RolloutFirings(network, state)]
+        self._firings = [firings if firings is not None else EffectiveFirings(network, state)]
         self._mismatched = network.derived_mismatches(self.flat, self.cells)
         _, self._flags, _, self._cell_mark, _ = StepScratch.for_thread(
             self.flat.size - 2, self.cells

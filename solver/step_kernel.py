@@ -125,9 +125,9 @@ def _folded_clauses(n_g, n_lits, prev_var, stay, p_ptr, h_idx, a_idx, r_ptr, n_a
 
 @njit(cache=True, nogil=True)
 def advance(
-    keys, lits, definite, kind, head, action, n_rewards, unknown, unknown_var, must_count,
-    flat_must, flat_may, is_derived, d_attr, d_negated, d_ptr, d_members, d_mask, mismatched,
-    var_of, flags, next_of, cell_mark, cell_slot, cells, n_act, top,
+    keys, lits, width, definite, kind, head, action, n_rewards, unknown, unknown_var,
+    must_count, flat_must, flat_may, is_derived, d_attr, d_negated, d_ptr, d_members, d_mask,
+    mismatched, var_of, flags, next_of, cell_mark, cell_slot, cells, n_act, top,
 ):  # fmt: skip
     """The transition from the layer whose unknown entries are ``unknown`` (variables
     ``unknown_var``), the step's ``n_act`` actions being variables up to ``top``: the next
@@ -143,8 +143,8 @@ def advance(
         cand[n_cand] = e
         n_cand += 1
     # a firing is certain when its literals are all definitely true and it names no action
-    # choice; the others are the step's groundings, their literals read as layer indices
-    width = lits.shape[1]
+    # choice; the others are the step's groundings, their body's ``width`` literals (the
+    # first columns of ``lits``) read as layer indices
     g_lits = np.empty((keys.size, width), dtype=var_of.dtype)
     g_schema = np.empty(keys.size, dtype=np.int64)
     g_cell = np.empty(keys.size, dtype=np.int64)

@@ -24,7 +24,7 @@ import numpy as np
 from schemalang.solver.step_kernel import advance
 
 from schemalang.kernels import update_firings
-from schemalang.network import REWARD, Network
+from schemalang.network import DEACTIVATE, REWARD, Network
 
 
 @dataclass
@@ -97,6 +97,7 @@ class Firings:
         self.cells, self.width, self.height, self.n_attr = height * width, width, height, n_attr
         self.TRUE, self.FALSE = n_attr * self.cells, n_attr * self.cells + 1
         self.lit_attr, self.lit_drow, self.lit_dcol = self._literal_tables(network)
+        self.body_width = network.lit_attr.shape[1]  # the first columns: the schemas' bodies
         # literals in the order a re-evaluation tests them: rarest attribute in ``state`` first,
         # so that most candidates are rejected on the first column
         self.true_count = np.bincount(np.flatnonzero(state) // self.cells, minlength=n_attr)
@@ -217,6 +218,28 @@ class Firings:
         )
 
 
+class EffectiveFirings(Firings):
+    """The firings that can change a state: those of :class:`Firings` but for a deactivation
+    of an entry that is false already (``a(c, t) ∧ ¬Deact`` is false whatever it does, and in
+    the forward pass an entry false in the "may be true" state is false in every world), kept
+    out by reading the head entry as one more literal, after the body's. A ball's
+    ``moving[vx,vy]@(dx,dy) -> not brick[i,j]`` groundings over empty cells were half of a
+    Juggling state's firings, and each ball step stopped and started some 440 of them; in the
+    forward pass they were gates of the encoding that switched nothing."""
+
+    @staticmethod
+    def _literal_tables(network: Network) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n_attr = len(network.attributes)
+        deactivation = network.head_kind == DEACTIVATE
+        head = np.where(deactivation, network.head_index, n_attr)[:, None]
+        at_target = np.zeros_like(head)
+        return (
+            np.hstack((network.lit_attr, head)),
+            np.hstack((network.lit_drow, at_target)),
+            np.hstack((network.lit_dcol, at_target)),
+        )
+
+
 class StepScratch:
     """The per-entry work arrays of the compiled steps (:func:`advance`, and ``rollout_step``
     for rollouts), which leave them as they found them (-1 or false): unrollings and rollouts
@@ -297,7 +320,7 @@ class Unrolled:
         self._must = extended_flat(state)
         self._may = self._must.copy()
         # ``firings`` of ``state`` given by the caller save the full evaluation (it is updated)
-        self._firings = firings if firings is not None else Firings(network, state)
+        self._firings = firings if firings is not None else EffectiveFirings(network, state)
         must_count = state.reshape(n_attr, -1).sum(axis=1, dtype=np.int64)
         self.layers = [Layer(np.zeros(0, np.int64), np.zeros(0, np.int64), must_count)]
         self.steps: list[Step] = []
@@ -356,10 +379,10 @@ class Unrolled:
             h_ptr, h_idx, a_ptr, a_idx, reward_var, r_ptr, r_idx, next_unknown, x_var,
             must_count, changed, self.top, folded,
         ) = advance(
-            firings.keys, firings.lits, self._definite, network.head_kind, network.head_index,
-            network.action, len(network.rewards), layer.unknown, layer.var, layer.must_count,
-            self._must, self._may, network.is_derived, *self._derived, self._mismatched,
-            *self._scratch.arrays, self.cells, n_act, self.top + n_act,
+            firings.keys, firings.lits, firings.body_width, self._definite, network.head_kind,
+            network.head_index, network.action, len(network.rewards), layer.unknown, layer.var,
+            layer.must_count, self._must, self._may, network.is_derived, *self._derived,
+            self._mismatched, *self._scratch.arrays, self.cells, n_act, self.top + n_act,
         )  # fmt: skip
         self._mismatched = self._mismatched[:0]  # the first step set every cell right
         self._kept += g_schema.size

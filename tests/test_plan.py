@@ -7,7 +7,7 @@ import weakref
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from pysat.formula import CNF
 from pysat.solvers import Solver
@@ -16,12 +16,11 @@ from schemalang.solver.rollout import (
     FiringsTracker,
     Imagination,
     KeptRollouts,
-    RolloutFirings,
     same_entries,
 )
 from schemalang.solver.rollout import rollout as incremental_rollout
 from schemalang.solver.sat import SOLVERS, SatSolver
-from schemalang.solver.unroll import Firings, Unrolled, prev_vars
+from schemalang.solver.unroll import EffectiveFirings, Firings, Unrolled, prev_vars
 from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
@@ -299,7 +298,7 @@ def test_unrollings_stepped_in_turn_equal_unrollings_stepped_alone(case, other):
 
 
 @SETTINGS
-@given(problems(), st.sampled_from([Firings, RolloutFirings]), st.data())
+@given(problems(), st.sampled_from([Firings, EffectiveFirings]), st.data())
 def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind, data):
     program, state, _ = case
     network = compile_program(program)
@@ -318,14 +317,42 @@ def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind
 
 @SETTINGS
 @given(problems())
-def test_rollout_firings_are_the_firings_less_deactivations_of_false_entries(case):
+def test_effective_firings_are_the_firings_less_deactivations_of_false_entries(case):
     program, state, _ = case
     network = compile_program(program)
-    every, kept = Firings(network, state), RolloutFirings(network, state)
+    every, kept = Firings(network, state), EffectiveFirings(network, state)
     schema, cell = np.divmod(every.keys, every.cells)
     head = network.head_index[schema] * every.cells + cell
     idle = (network.head_kind[schema] == DEACTIVATE) & ~state.reshape(-1)[head]
     assert np.array_equal(kept.keys, every.keys[~idle])
+
+
+# a left at step 1 may turn on a at the wall, whose certain deactivation then turns it off
+UNKNOWN_THEN_OFF = (
+    parse(
+        DECLS + "schema s0: b@(1,0) & left -> a\nschema s1: wall -> not a\nschema s2: b -> not b\n"
+    ),
+    np.array([[[0, 0]], [[0, 1]], [[1, 0]]], dtype=bool),
+    3,
+)
+
+
+@SETTINGS
+@given(problems())
+@example(UNKNOWN_THEN_OFF)
+def test_an_unrolling_from_the_effective_firings_folds_as_one_from_every_firing(case):
+    program, state, horizon = case
+    network = compile_program(program)
+    every = Unrolled(network, state, horizon, firings=Firings(network, state))
+    effective = Unrolled(network, state, horizon)  # the effective firings by default
+    every.extend(horizon)
+    effective.extend(horizon)
+    for a, b in zip(every.layers, effective.layers, strict=True):
+        assert np.array_equal(a.unknown, b.unknown) and np.array_equal(a.must_count, b.must_count)
+    for r in range(len(network.rewards)):
+        assert np.array_equal(every.reward_status(r), effective.reward_status(r))
+    assert effective.firings_seen <= every.firings_seen
+    assert effective.folded_clauses == folded_clauses_recounted(effective, len(network.actions))
 
 
 @SETTINGS

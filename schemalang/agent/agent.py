@@ -27,7 +27,6 @@ from schemalang.solver.rollout import (
     FiringsTracker,
     Imagination,
     KeptRollouts,
-    RolloutFirings,
     Trajectory,
     rollout,
 )
@@ -90,9 +89,8 @@ class PlanningAgent:
         self.positive = network.reward_values > 0
         self.negative = network.reward_values < 0
         self.stats = AgentStats()
-        # every unrolling starts from the first, every rollout from the second
+        # every unrolling and rollout starts from the firings of the state it is asked from
         self._tracker = FiringsTracker(network)
-        self._rollout_tracker = FiringsTracker(network, RolloutFirings)
         self.reset()
 
     def reset(self) -> None:
@@ -257,7 +255,7 @@ class PlanningAgent:
         the horizon, played for the aim: a ball falling from afar towards a raised paddle has
         its catch decided some 20 steps before the floor, where the penalty comes into the
         horizon, and the paddle may need 40 steps to get there."""
-        imagination = Imagination(self.network, state, self._rollout_tracker.at(state))
+        imagination = Imagination(self.network, state, self._tracker.at(state))
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
         longest, horizon = max(self.AIM_MOVES), self.planner.horizon
@@ -386,7 +384,7 @@ class PlanningAgent:
         noop = self._noop
         moves = [a for a in range(len(self.network.actions)) if a != noop]
         limit = max(self.aim, self.planner.horizon)
-        firings = self._rollout_tracker.at(state)
+        firings = self._tracker.at(state)
 
         def played(actions: list[int]):
             idle = [noop] * (limit - len(actions))
@@ -429,7 +427,7 @@ class PlanningAgent:
         """The network's rollout of ``plan`` from ``state`` and then of idling for another
         horizon: states and rewards per step."""
         idle = [self._noop] * self.planner.horizon
-        return self.planner.imagine(state, plan + idle, self._rollout_tracker.at(state))
+        return self.planner.imagine(state, plan + idle, self._tracker.at(state))
 
     def _until_in_sight(self, n: int, rewards: list[np.ndarray]) -> int:
         """Frames until the first reward or penalty the network foresees after the ``n``
