@@ -279,6 +279,19 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
 
 
+def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
+    args = ["eval", "--models", str(EXAMPLE), "--negative-models", str(EXAMPLE)]
+    args += ["--no-baselines", "--max-frames", "20", "-o", str(tmp_path), "--json"]
+    assert main([*args, "--decision-budget", "0.25"]) == 0
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["protocol"]["decision_budget"] == 0.25
+    assert "0.25 nominal second(s) of work per decision" in (tmp_path / "results.md").read_text()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as refused:
+        main([*args, "--decision-budget", "0"])
+    assert refused.value.code == 2 and "expected a number > 0" in capsys.readouterr().err
+
+
 def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchanged(
     tmp_path, monkeypatch
 ):

@@ -72,6 +72,13 @@ def positive_int(text: str) -> int:
     return value
 
 
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0:  # NaN too
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text}")
+    return value
+
+
 def load_network(model: str, env: str):
     """The model file compiled against ``env``'s vocabulary (a mismatch is an input error)."""
     import schemalang

@@ -7,7 +7,13 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from schemalang.cli.common import check_attributes, emit_json, nonnegative_int, positive_int
+from schemalang.cli.common import (
+    check_attributes,
+    emit_json,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
 
 
 def register(subparsers) -> None:
@@ -34,6 +40,12 @@ def register(subparsers) -> None:
         type=nonnegative_int,
         metavar="STEPS",
         help="aim up to STEPS ahead beyond the horizon (see play --aim; 0: off)",
+    )
+    parser.add_argument(
+        "--decision-budget",
+        type=positive_float,
+        help="the agent's planning per decision, in nominal seconds of work (see play "
+        "--decision-budget; default 1)",
     )
     add_vanishing_argument(parser, None)
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
@@ -64,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         "max_frames": args.max_frames,
         "horizon": args.horizon,
         "aim": args.aim,
+        "decision_budget": args.decision_budget,
         "vanishing": args.vanishing,
     }
     if args.vanishing:
