@@ -2,6 +2,7 @@
 
 import json
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,7 @@ import schemalang
 from schemalang.agent import agent as agent_module
 from schemalang.agent.agent import PlanningAgent
 from schemalang.agent.collect import vocabulary_of
-from schemalang.agent.evaluation import Protocol, run_protocol
+from schemalang.agent.evaluation import Protocol, Results, markdown_table, run_protocol
 from schemalang.agent.media import write_line_plot
 from schemalang.agent.observe import observe_env
 from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
@@ -277,6 +278,28 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["scores"]["standard"] == results.scores["standard"]
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
+
+
+@pytest.mark.parametrize(
+    "trained, negative_given, header",
+    [
+        (True, False, "Training: 5 seed(s), 100,000 frames of Mini (200,000 of RandomNegative), "),
+        (True, True, "Training: 5 seed(s), 100,000 frames of Mini, explore policy, "),
+        (False, False, "Training: 5 seed(s), 200,000 frames of RandomNegative, "),
+        (False, True, "Models given: mini: m.schema, random-negative: rn.schema. Play: "),
+    ],
+)
+def test_the_table_says_which_models_were_learned_and_which_given(trained, negative_given, header):
+    results = Results(
+        protocol=asdict(Protocol()),
+        models={"mini": ["m.schema"], "random-negative": ["rn.schema"]},
+        trained=trained,
+        negative_given=negative_given,
+    )
+    text = markdown_table(results)
+    assert text.startswith(header)
+    assert ("Models given: " in text) == (not trained or negative_given)
+    assert ("rn.schema" in text) == negative_given
 
 
 def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):

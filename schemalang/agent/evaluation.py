@@ -87,7 +87,8 @@ class Results:
     curve: list[tuple[int, float]] = field(default_factory=list)
     frames_per_second: list[float] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
-    trained: bool = True  # False when the models were given
+    trained: bool = True  # False when the Mini models were given
+    negative_given: bool = False  # whether the RandomNegative models were
 
     def column(self, variant: str) -> tuple[float, float] | None:
         per_seed = [statistics.fmean(s) for s in self.scores.get(variant, []) if s]
@@ -193,7 +194,9 @@ def run_protocol(
     are played by ``workers`` processes at a time (0: one per core), with the same results."""
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    results = Results(protocol=asdict(protocol), trained=not models)
+    results = Results(
+        protocol=asdict(protocol), trained=not models, negative_given=bool(negative_models)
+    )
     seeds = range(protocol.train_seeds)
     mini = models or [
         _learn(
@@ -279,18 +282,26 @@ def _cell(value: tuple[float, float] | None) -> str:
 
 def markdown_table(results: Results) -> str:
     p = results.protocol
+    negative = results.models.get("random-negative")
+    negative_frames = p["negative_frames"] or 2 * p["frames"]
+    learns_negative = bool(negative) and not results.negative_given
     if results.trained:
-        training = (
-            f"Training: {p['train_seeds']} seed(s), {p['frames']:,} frames of Mini "
-            f"({p['negative_frames'] or 2 * p['frames']:,} of RandomNegative), {p['policy']} "
-            "policy, deterministic engine. "
-        )
+        learned = f"{p['frames']:,} frames of Mini"
+        if learns_negative:
+            learned += f" ({negative_frames:,} of RandomNegative)"
     else:
-        training = (
-            "Models given: "
-            + ", ".join(f"{k}: {', '.join(v)}" for k, v in results.models.items() if v)
-            + ". "
+        learned = f"{negative_frames:,} frames of RandomNegative" if learns_negative else ""
+    given = [] if results.trained else ["mini: " + ", ".join(results.models["mini"])]
+    if negative and results.negative_given:
+        given.append("random-negative: " + ", ".join(negative))
+    training = ""
+    if learned:
+        training += (
+            f"Training: {p['train_seeds']} seed(s), {learned}, {p['policy']} policy, "
+            "deterministic engine. "
         )
+    if given:
+        training += "Models given: " + ", ".join(given) + ". "
     lines = [
         training + f"Play: {p['episodes']} episode(s) per seed and variant, stochastic engine, "
         f"horizon {p['horizon']}, {p['decision_budget']:g} nominal second(s) of work per "
