@@ -45,6 +45,9 @@ class AgentStats:
 
 
 AIM = 130  # steps a play aims ahead, beyond the horizon: a brick hit after the paddle's catch
+# nominal seconds of work per decision: Juggling's three balls gained 0.53 a game over 1 (30
+# paired games, 1.06 of the time), the brick columns' decisions rarely reach either (README)
+DECISION_BUDGET = 2.0
 # What a plan keeps in the network's sight, second to penalties (e.g. ("ball",)): off by
 # default until it is measured on every variant (README, "Playing and evaluating")
 VANISHING: tuple[str, ...] = ()
@@ -62,7 +65,7 @@ class PlanningAgent:
         *,
         horizon: int = 50,
         solver: str = DEFAULT_SOLVER,
-        decision_budget: float | None = 1.0,
+        decision_budget: float | None = DECISION_BUDGET,
         wall_clock: bool = False,
         epsilon: float = 0.0,
         seed: int = 0,

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import schemalang
-from schemalang.agent.agent import AIM, VANISHING
+from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
@@ -53,7 +53,7 @@ class Protocol:
     episodes: int = 3
     max_frames: int | None = None  # None: the paper's 2500 (1000 on HalfNegative)
     horizon: int = 40
-    decision_budget: float = 1.0
+    decision_budget: float = DECISION_BUDGET
     aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
     vanishing: tuple[str, ...] = VANISHING  # what a plan must not lose from the model's sight
     policy: str = "explore"

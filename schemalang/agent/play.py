@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from schemalang.agent.agent import AIM, VANISHING, PlanningAgent
+from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING, PlanningAgent
 from schemalang.envs import make, resolve
 from schemalang.envs.engine import BreakoutEngine
 from schemalang.network import Network
@@ -41,7 +41,7 @@ def play_episode(
     deterministic: bool = False,
     horizon: int = 50,
     solver: str = "g4",
-    decision_budget: float | None = 1.0,
+    decision_budget: float | None = DECISION_BUDGET,
     wall_clock: bool = False,
     aim: int = AIM,
     vanishing: tuple[str, ...] = VANISHING,

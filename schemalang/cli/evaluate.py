@@ -17,6 +17,7 @@ from schemalang.cli.common import (
 
 
 def register(subparsers) -> None:
+    from schemalang.agent.agent import DECISION_BUDGET
     from schemalang.cli.play import add_vanishing_argument
 
     parser = subparsers.add_parser(
@@ -45,7 +46,7 @@ def register(subparsers) -> None:
         "--decision-budget",
         type=positive_float,
         help="the agent's planning per decision, in nominal seconds of work (see play "
-        "--decision-budget; default 1)",
+        f"--decision-budget; default {DECISION_BUDGET:g})",
     )
     add_vanishing_argument(parser, None)
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")

@@ -30,7 +30,7 @@ def add_vanishing_argument(parser: argparse.ArgumentParser, default: str | None)
 
 
 def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
-    from schemalang.agent.agent import AIM, VANISHING
+    from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
     from schemalang.solver.sat import DEFAULT_SOLVER
 
     parser.add_argument("--horizon", type=positive_int, default=40, help="T (default 40)")
@@ -38,9 +38,10 @@ def add_agent_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--decision-budget",
         type=float,
-        default=1.0,
+        default=DECISION_BUDGET,
         help="planning per decision before the best plan so far is taken, in nominal seconds "
-        "of work, so that a seed plays the same game under any load (default 1)",
+        f"of work, so that a seed plays the same game under any load (default "
+        f"{DECISION_BUDGET:g})",
     )
     parser.add_argument(
         "--wall-clock",
