@@ -1,6 +1,6 @@
 """Training by planning (the paper's protocol): gather data with the schemas learned so far.
 
-Round 0 has no model yet, so it plays a model-free policy (``mixed``); every later round lets the
+Round 0 has no model yet, so it plays a model-free policy (``explore``); every later round lets the
 planning agent play, ε-greedy, with the model of the round before, adds those transitions to the
 same rows, and learns again from everything. A checkpoint folder ``MODEL.train/`` holds the rows
 and the round reached, so ``resume`` continues after the last finished round (a round cut short

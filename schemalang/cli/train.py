@@ -15,7 +15,7 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "train",
         help="learn a model by playing with it: a model-free round, then rounds of planning",
-        description="Round 0 plays the mixed policy; each later round the planning agent plays "
+        description="Round 0 plays the explore policy; each later round the planning agent plays "
         "(epsilon-greedy) with the model of the round before, and the model is learned again "
         "from all the data. Progress (frames, schemas, recent score) goes to stderr; a "
         "checkpoint folder MODEL.train/ lets --resume continue after the last finished round.",
