@@ -2,17 +2,19 @@
 
     python bench/plan.py --model MODEL.schema [--variants standard,mini] [--horizons 25,50,100,200]
                          [--scenes 10] [--solver g4] [--compare-solvers g4,cd195,m22]
-                         [--vanishing ball] [--repeat 3] [--budget 1]
+                         [--vanishing ball] [--repeat 3] [--budget 2] [--frames 1:80]
 
-Each scene is a state of the deterministic variation after a random number of track-policy
-frames. A decision is the paper's procedure (`Problem.decide`): ground + forward pass, encode the
-cone of the queried rewards, solve. Clause counts: the full grounding with nothing folded, what is
-left after the forward pass, what was actually emitted (the cone of influence), over the steps the
-queries made the forward pass build ("steps unrolled": a reward found at step k needs k of them);
-"T answered" is less than T where the grounding budget cut the unrolling. With --repeat N each
-decision is made N times and timed by its fastest run (this machine's speed drifts 1.5-2x
-within an hour; the first decision also loads the compiled kernels). Targets (issue:
-planning): decision p50 <= 50 ms and p99 <= 1 s at the agent's horizon on Standard, <= 2 GB.
+Each scene is a state of the deterministic variation after a random number of track-policy frames,
+drawn from ``--frames LO:HI`` (from LO up to HI, excluded). The default's first 80 frames keep the
+ball below MiddleWall's wall, so its row then equals Standard's; `--frames 100:800` gives scenes
+around the wall. A decision is the paper's procedure (`Problem.decide`): ground + forward pass,
+encode the cone of the queried rewards, solve. Clause counts: the full grounding with nothing
+folded, what is left after the forward pass, what was actually emitted (the cone of influence), over
+the steps the queries made the forward pass build ("steps unrolled": a reward found at step k needs
+k of them); "T answered" is less than T where the grounding budget cut the unrolling. With --repeat
+N each decision is made N times and timed by its fastest run (this machine's speed drifts 1.5-2x
+within an hour; the first decision also loads the compiled kernels). Targets (issue: planning):
+decision p50 <= 50 ms and p99 <= 1 s at the agent's horizon on Standard, <= 2 GB.
 """
 
 from __future__ import annotations
@@ -34,9 +36,20 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
 
-def scenes(variant: str, n: int, seed: int) -> list[np.ndarray]:
+def scenes(variant: str, n: int, seed: int, frames: tuple[int, int] = (1, 80)) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
-    return [observe_env(variant, seed + i, int(rng.integers(1, 80)))[1] for i in range(n)]
+    return [observe_env(variant, seed + i, int(rng.integers(*frames)))[1] for i in range(n)]
+
+
+def frame_range(text: str) -> tuple[int, int]:
+    """``LO:HI`` as (LO, HI), for ``--frames``."""
+    try:
+        low, high = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LO:HI (e.g. 1:80), got {text!r}") from None
+    if not 0 <= low < high:
+        raise argparse.ArgumentTypeError(f"expected 0 <= LO < HI, got {text!r}")
+    return low, high
 
 
 def measure(
@@ -81,13 +94,19 @@ def main() -> None:
     parser.add_argument("--horizons", default="25,50,100,200")
     parser.add_argument("--scenes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--frames",
+        type=frame_range,
+        default=(1, 80),
+        help="LO:HI, the track-policy frames before a scene (default 1:80)",
+    )
     parser.add_argument("--solver", default="g4")
     parser.add_argument("--compare-solvers", default="", help="e.g. g4,cd195,m22")
     parser.add_argument(
         "--budget",
         type=float,
         default=None,
-        help="a work budget per decision in nominal seconds, as the agent gives (its default: 1)",
+        help="a work budget per decision in nominal seconds, as the agent gives (its default: 2)",
     )
     parser.add_argument(
         "--repeat", type=int, default=1, help="decide each scene N times; time: the fastest"
@@ -112,7 +131,7 @@ def main() -> None:
     vanishing = tuple(n for n in args.vanishing.split(",") if n)
     for variant in args.variants.split(","):
         network = schemalang.compile_program(program, vocabulary_of(variant))
-        states = scenes(variant, args.scenes, args.seed)
+        states = scenes(variant, args.scenes, args.seed, args.frames)
         for horizon in horizons:
             m = measure(network, states, horizon, args.solver, vanishing, args.repeat, args.budget)
             print(
