@@ -49,7 +49,7 @@ AIM = 130  # steps a play aims ahead, beyond the horizon: a brick hit after the 
 # paired games, 1.06 of the time), the brick columns' decisions rarely reach either (README)
 DECISION_BUDGET = 2.0
 # What a plan keeps in the network's sight, second to penalties (e.g. ("ball",)): off by
-# default until it is measured on every variant (README, "Playing and evaluating")
+# default, since ("ball",) scored lower on all six columns of the protocol's games (README)
 VANISHING: tuple[str, ...] = ()
 
 
