@@ -28,6 +28,7 @@ from schemalang.solver.plan import Planner
 from schemalang.solver.work import WorkBudget
 
 import schemalang
+from schemalang.agent.agent import DECISION_BUDGET
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.observe import observe_env
 
@@ -36,7 +37,12 @@ def percentile(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else float("nan")
 
 
-def scenes(variant: str, n: int, seed: int, frames: tuple[int, int] = (1, 80)) -> list[np.ndarray]:
+SCENE_FRAMES = (1, 80)  # track-policy frames before a scene, by default
+
+
+def scenes(
+    variant: str, n: int, seed: int, frames: tuple[int, int] = SCENE_FRAMES
+) -> list[np.ndarray]:
     rng = np.random.default_rng(seed)
     return [observe_env(variant, seed + i, int(rng.integers(*frames)))[1] for i in range(n)]
 
@@ -97,8 +103,8 @@ def main() -> None:
     parser.add_argument(
         "--frames",
         type=frame_range,
-        default=(1, 80),
-        help="LO:HI, the track-policy frames before a scene (default 1:80)",
+        default=SCENE_FRAMES,
+        help="LO:HI, the track-policy frames before a scene (default {}:{})".format(*SCENE_FRAMES),
     )
     parser.add_argument("--solver", default="g4")
     parser.add_argument("--compare-solvers", default="", help="e.g. g4,cd195,m22")
@@ -106,7 +112,8 @@ def main() -> None:
         "--budget",
         type=float,
         default=None,
-        help="a work budget per decision in nominal seconds, as the agent gives (its default: 2)",
+        help="a work budget per decision in nominal seconds, as the agent gives "
+        f"(its default: {DECISION_BUDGET:g})",
     )
     parser.add_argument(
         "--repeat", type=int, default=1, help="decide each scene N times; time: the fastest"
