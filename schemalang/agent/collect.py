@@ -14,6 +14,7 @@ import numpy as np
 
 from schemalang import nodes as N
 from schemalang.agent.dataset_file import load_dataset, save_dataset
+from schemalang.agent.mirror import Mirror
 from schemalang.envs import constants as C
 from schemalang.envs import make, resolve
 from schemalang.envs.policies import get_policy
@@ -154,15 +155,19 @@ def collect_rows(
     window: Window = DEFAULT_WINDOW,
     progress: Callable[[int], None] | None = None,
     workers: int = 0,
+    mirror: bool = False,
 ) -> Dataset:
-    """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``).
+    """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``);
+    with ``mirror``, of their left-right mirror images too (:mod:`schemalang.agent.mirror`).
 
     More than CHUNK_FRAMES frames are played as independent streams of CHUNK_FRAMES (the first
     is the stream a shorter run plays), ``workers`` processes at a time (0: one per core), and
     their rows merged in order: the dataset does not depend on ``workers``.
     """
     sizes = [min(CHUNK_FRAMES, frames - start) for start in range(0, frames, CHUNK_FRAMES)]
-    jobs = [(env_name, n, seed, policy, deterministic, window, i) for i, n in enumerate(sizes)]
+    jobs = [
+        (env_name, n, seed, policy, deterministic, window, i, mirror) for i, n in enumerate(sizes)
+    ]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     if workers <= 1:
         done = 0
@@ -225,12 +230,37 @@ def _count(done_in_stream: int) -> None:
         _PROGRESS.value += PROGRESS_EVERY
 
 
-def _collect_stream(env_name, frames, seed, policy, deterministic, window, stream, progress):
-    store = new_row_store(vocabulary_of(env_name), window)
-    add_transitions(
-        store, transitions(env_name, frames, seed, policy, deterministic, stream=stream), progress
+def _collect_stream(
+    env_name, frames, seed, policy, deterministic, window, stream, mirror, progress
+):
+    vocabulary = vocabulary_of(env_name)
+    store = new_row_store(vocabulary, window)
+    played = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
+    add_transitions(store, played, progress)
+    if not mirror:
+        return store.dataset()
+    # the stream played again (it is seeded), mirrored, into a store of its own, whose rows
+    # continue from the mirrored previous frame: holding the frames between the two passes
+    # would take 14 GB for a stream of Mini
+    mirrored = new_row_store(vocabulary, window)
+    flip = Mirror(vocabulary, ACTIONS)
+    again = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
+    add_transitions(mirrored, (None if t is None else mirrored_transition(t, flip) for t in again))
+    return merge_datasets([store.dataset(), mirrored.dataset()], n_parts=2)
+
+
+def mirrored_transition(transition: Transition, mirror: Mirror) -> Transition:
+    """``transition`` as it plays in the mirrored game."""
+    width = transition.state.shape[2]
+    masked = transition.masked
+    return Transition(
+        mirror.state(transition.state),
+        mirror.action(transition.action),
+        mirror.state(transition.next_state),
+        transition.reward,
+        transition.predictable,
+        None if masked is None else mirror.cells(masked, width),
     )
-    return store.dataset()
 
 
 def add_transitions(

@@ -57,6 +57,7 @@ class Protocol:
     aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
     vanishing: tuple[str, ...] = VANISHING  # what a plan must not lose from the model's sight
     policy: str = "explore"
+    mirror: bool = False  # learn from each frame's left-right mirror image too
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
     baselines: bool = True
@@ -97,9 +98,11 @@ class Results:
         return statistics.fmean(per_seed), statistics.pstdev(per_seed)
 
 
-def _learn(env: str, frames: int, seed: int, policy: str, path: Path, log, workers: int) -> Path:
+def _learn(
+    env: str, frames: int, seed: int, protocol: Protocol, path: Path, log, workers: int
+) -> Path:
     if not path.exists():  # a finished model is kept: re-running resumes here
-        job = LearnJob(env, frames, seed, policy, deterministic=True)
+        job = LearnJob(env, frames, seed, protocol.policy, True, mirror=protocol.mirror)
         run_learn(job, path, resume=True, workers=workers, log=lambda *a: None)
         log(f"learned {path.name}")
     return path
@@ -199,9 +202,7 @@ def run_protocol(
     )
     seeds = range(protocol.train_seeds)
     mini = models or [
-        _learn(
-            "mini", protocol.frames, s, protocol.policy, out / f"mini-seed{s}.schema", log, workers
-        )
+        _learn("mini", protocol.frames, s, protocol, out / f"mini-seed{s}.schema", log, workers)
         for s in seeds
     ]
     results.seconds["train_mini"] = time.perf_counter() - started
@@ -212,7 +213,7 @@ def run_protocol(
                 "random-negative",
                 protocol.negative_frames or 2 * protocol.frames,
                 s,
-                protocol.policy,
+                protocol,
                 out / f"random-negative-seed{s}.schema",
                 log,
                 workers,
@@ -230,7 +231,7 @@ def run_protocol(
                 mini[0]
                 if frames == protocol.frames
                 else _learn(
-                    "mini", frames, 0, protocol.policy, out / f"mini-{frames}.schema", log, workers
+                    "mini", frames, 0, protocol, out / f"mini-{frames}.schema", log, workers
                 )
             )
             curve.append((frames, path))
@@ -298,7 +299,7 @@ def markdown_table(results: Results) -> str:
     if learned:
         training += (
             f"Training: {p['train_seeds']} seed(s), {learned}, {p['policy']} policy, "
-            "deterministic engine. "
+            "deterministic engine" + (", each frame mirrored too. " if p.get("mirror") else ". ")
         )
     if given:
         training += "Models given: " + ", ".join(given) + ". "

@@ -51,6 +51,7 @@ class LearnJob:
     wide_y: int = DEFAULT_WINDOW.wide_y
     budget: int = 2000
     min_support: float = 3.0
+    mirror: bool = False  # learn from each frame's left-right mirror image too
 
 
 def checkpoint_dir(output: Path) -> Path:
@@ -79,6 +80,7 @@ def _cached_or_collected(
         window,
         progress=collected,
         workers=workers,
+        mirror=job.mirror,
     )
     return dataset, saver.submit(save_dataset, dataset, rows_path)
 
@@ -182,7 +184,8 @@ def run_learn(
     mode = "deterministic" if job.deterministic else "stochastic"
     default_comment = (
         f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
-        f"policy, seed {job.seed}); window {dataset.window.describe()}."
+        f"policy, seed {job.seed}{', and their mirror images' if job.mirror else ''}); "
+        f"window {dataset.window.describe()}."
     )
     program = N.Program(
         header + tuple(schemas), header=(f" {comment}" if comment else default_comment,)

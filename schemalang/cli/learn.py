@@ -63,6 +63,12 @@ def register(subparsers) -> None:
         help="occurrences a schema must explain to be kept (default 3; 0 keeps every schema)",
     )
     parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="learn from each frame's left-right mirror image too (Breakout's physics is "
+        "symmetric; the full protocol's setting)",
+    )
+    parser.add_argument(
         "--workers", type=nonnegative_int, default=0, help="processes (0: one per core)"
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -92,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         wide_y=wide[1],
         budget=args.budget,
         min_support=args.min_support,
+        mirror=args.mirror,
     )
     bars: dict[str, Progress] = {}
 
@@ -110,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(
             f"{report['output']}: {report['schemas']} schemas for {report['targets']} targets "
-            f"from {report['rows']} distinct rows ({report['frames']} frames, "
+            f"from {report['rows']} distinct rows ({report['frames']} frames"
+            f"{', half of them mirror images' if args.mirror else ''}, "
             f"{report['excluded_unpredictable_steps']} unpredictable steps left out)"
         )
     return 0
