@@ -20,9 +20,9 @@ import numpy as np
 from schemalang.envs import constants as C
 from schemalang.envs import make
 from schemalang.envs.entities import entity_state_from_scratch
+from schemalang.solver.rollout import rollout
 
 from schemalang.cli.common import load_network
-from schemalang.solver.rollout import rollout
 
 STEPS_BEFORE = 3  # steps the ball falls before it meets the paddle
 STEPS_AFTER = 4  # steps it is followed after
