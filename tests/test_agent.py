@@ -315,6 +315,27 @@ def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
     assert refused.value.code == 2 and "expected a number > 0" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("flag", [[], ["--mirror"]])
+def test_eval_mirror_learns_every_model_from_mirror_images_too(tmp_path, monkeypatch, flag):
+    from schemalang.agent import evaluation
+
+    jobs = []
+
+    def learned(job, path, **_):  # the example model stands in for a learned one
+        jobs.append(job)
+        path.write_text(EXAMPLE.read_text())
+
+    monkeypatch.setattr(evaluation, "run_learn", learned)
+    args = ["eval", *flag, "--frames", "2000", "--max-frames", "10", "--no-baselines"]
+    assert main([*args, "-o", str(tmp_path), "--json"]) == 0
+    assert len(jobs) == 3  # Mini, its half-budget curve point and RandomNegative
+    assert {job.mirror for job in jobs} == {bool(flag)}
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["protocol"]["mirror"] is bool(flag)
+    table = (tmp_path / "results.md").read_text()
+    assert ("deterministic engine, each frame mirrored too." in table) is bool(flag)
+
+
 def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchanged(
     tmp_path, monkeypatch
 ):

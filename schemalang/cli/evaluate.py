@@ -49,6 +49,11 @@ def register(subparsers) -> None:
         f"--decision-budget; default {DECISION_BUDGET:g})",
     )
     add_vanishing_argument(parser, None)
+    parser.add_argument(
+        "--mirror",
+        action="store_true",
+        help="learn from each frame's left-right mirror image too (see learn --mirror)",
+    )
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
     parser.add_argument(
         "--negative-models", nargs="+", type=Path, help="trained RandomNegative models"
@@ -88,6 +93,8 @@ def run(args: argparse.Namespace) -> int:
     protocol = dataclasses.replace(protocol, **given)
     if args.no_baselines:
         protocol = dataclasses.replace(protocol, baselines=False)
+    if args.mirror:
+        protocol = dataclasses.replace(protocol, mirror=True)
     for path in (*(args.models or ()), *(args.negative_models or ())):
         if not path.exists():
             from schemalang.errors import InputError
