@@ -64,7 +64,12 @@ def main() -> None:
     parser.add_argument("--variant", default="standard")
     parser.add_argument("--speeds", default="1,2", help="ball speeds (radii), comma-separated")
     args = parser.parse_args()
-    speeds = [int(s) for s in args.speeds.split(",")]
+    try:
+        speeds = [int(s) for s in args.speeds.split(",")]
+    except ValueError:
+        speeds = []
+    if not speeds or not set(speeds) <= set(C.VELOCITIES):
+        parser.error(f"--speeds: expected speeds among {sorted(C.VELOCITIES)}, got {args.speeds!r}")
     width = make(args.variant).unwrapped.engine.paddle_w
     for model in args.model:
         network = load_network(model, args.variant)
