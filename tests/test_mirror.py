@@ -88,11 +88,22 @@ def test_a_mirrored_transition_mirrors_its_masked_cells():
     assert image.reward == drawn.reward and image.predictable == drawn.predictable
 
 
-def test_learning_with_mirror_images_adds_their_rows():
-    plain = collect_rows("mini", 600, 2, "explore", deterministic=True, workers=1)
-    both = collect_rows("mini", 600, 2, "explore", deterministic=True, workers=1, mirror=True)
+def test_learning_with_mirror_images_adds_their_rows_and_counts_their_frames():
+    plain = collect_rows("mini", 2000, 2, "explore", deterministic=True, workers=1)
+    reported = []
+    both = collect_rows(
+        "mini",
+        2000,
+        2,
+        "explore",
+        deterministic=True,
+        workers=1,
+        mirror=True,
+        progress=reported.append,
+    )
     assert both.transitions == 2 * plain.transitions
     assert both.n_rows > plain.n_rows
+    assert reported == [1000, 2000, 3000, 4000]  # the mirrored pass is progress too
 
 
 def test_learn_mirror_says_so_in_the_model_and_the_report(tmp_path):

@@ -158,7 +158,8 @@ def collect_rows(
     mirror: bool = False,
 ) -> Dataset:
     """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``);
-    with ``mirror``, of their left-right mirror images too (:mod:`schemalang.agent.mirror`).
+    with ``mirror``, of their left-right mirror images too (:mod:`schemalang.agent.mirror`),
+    and ``progress`` counts the mirrored frames as well (up to twice ``frames``).
 
     More than CHUNK_FRAMES frames are played as independent streams of CHUNK_FRAMES (the first
     is the stream a shorter run plays), ``workers`` processes at a time (0: one per core), and
@@ -169,6 +170,8 @@ def collect_rows(
         (env_name, n, seed, policy, deterministic, window, i, mirror) for i, n in enumerate(sizes)
     ]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
+    passes = 2 if mirror else 1
+    total = passes * frames
     if workers <= 1:
         done = 0
 
@@ -179,7 +182,7 @@ def collect_rows(
         parts = []
         for job in jobs:
             parts.append(_collect_stream(*job, progress=counted))
-            done += job[1]
+            done += passes * job[1]
         return parts[0] if len(parts) == 1 else merge_datasets(parts, n_parts=len(parts))
     global _PROGRESS
     context = multiprocessing.get_context("fork")
@@ -203,7 +206,7 @@ def collect_rows(
                             for failed in (f for f in futures if f.done() and f.exception()):
                                 failed.result()  # raises what a worker raised, at once
                             if progress:
-                                progress(min(int(_PROGRESS.value), frames))
+                                progress(min(int(_PROGRESS.value), total))
                         future.result()
                         part = load_dataset(path)
                         path.unlink()
@@ -211,7 +214,7 @@ def collect_rows(
 
                 merged = merge_datasets(finished_parts(), n_parts=len(jobs))
                 if progress:
-                    progress(frames)
+                    progress(total)
         finally:
             _PROGRESS = None
     release_freed_memory()
@@ -245,7 +248,8 @@ def _collect_stream(
     mirrored = new_row_store(vocabulary, window)
     flip = Mirror(vocabulary, ACTIONS)
     again = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
-    add_transitions(mirrored, (None if t is None else mirrored_transition(t, flip) for t in again))
+    images = (None if t is None else mirrored_transition(t, flip) for t in again)
+    add_transitions(mirrored, images, progress and (lambda done: progress(frames + done)))
     return merge_datasets([store.dataset(), mirrored.dataset()], n_parts=2)
 
 

@@ -68,7 +68,7 @@ def _cached_or_collected(
 
     def collected(done: int) -> None:
         if log:
-            log("collect", done, job.frames)
+            log("collect", done, job.frames * (2 if job.mirror else 1))  # mirror images count
 
     window = Window(job.radius, job.arm_x, job.arm_y, job.radius_y, job.wide_x, job.wide_y)
     dataset = collect_rows(
