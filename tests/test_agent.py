@@ -23,6 +23,7 @@ from schemalang.agent.observe import observe_env
 from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
 from schemalang.agent.play import play_episode
 from schemalang.cli import main
+from schemalang.errors import EXIT_INPUT
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "breakout_flight.schema"
 HORIZON = 40
@@ -315,25 +316,62 @@ def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
     assert refused.value.code == 2 and "expected a number > 0" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flag", [[], ["--mirror"]])
-def test_eval_mirror_learns_every_model_from_mirror_images_too(tmp_path, monkeypatch, flag):
+@pytest.mark.parametrize(
+    "flag, mirrored",
+    [
+        ([], set()),
+        (["--mirror"], {"mini", "random-negative"}),
+        (["--mirror", "mini"], {"mini"}),
+        (["--mirror", "none"], set()),
+    ],
+)
+def test_eval_mirror_learns_the_named_environments_from_mirror_images_too(
+    tmp_path, monkeypatch, flag, mirrored
+):
     from schemalang.agent import evaluation
 
     jobs = []
 
     def learned(job, path, **_):  # the example model stands in for a learned one
         jobs.append(job)
-        path.write_text(EXAMPLE.read_text())
+        path.write_text(f"# {evaluation.learned_by(job)}; window w.\n" + EXAMPLE.read_text())
 
     monkeypatch.setattr(evaluation, "run_learn", learned)
-    args = ["eval", *flag, "--frames", "2000", "--max-frames", "10", "--no-baselines"]
+    args = ["eval", "--frames", "2000", "--max-frames", "10", "--no-baselines", *flag]
     assert main([*args, "-o", str(tmp_path), "--json"]) == 0
     assert len(jobs) == 3  # Mini, its half-budget curve point and RandomNegative
-    assert {job.mirror for job in jobs} == {bool(flag)}
+    assert {job.env for job in jobs if job.mirror} == mirrored
     saved = json.loads((tmp_path / "results.json").read_text())
-    assert saved["protocol"]["mirror"] is bool(flag)
+    assert set(saved["protocol"]["mirror"]) == mirrored
     table = (tmp_path / "results.md").read_text()
-    assert ("deterministic engine, each frame mirrored too." in table) is bool(flag)
+    names = " and ".join(n for e, n in evaluation.LEARNED_NAMES.items() if e in mirrored)
+    assert (f"deterministic engine, {names} frames mirrored too." in table) is bool(mirrored)
+
+
+def test_eval_mirror_none_goes_alone_and_the_help_shows_the_protocols_default(capsys):
+    from schemalang.agent.evaluation import Protocol
+    from schemalang.cli.evaluate import MIRROR_DEFAULT
+
+    assert main(["eval", "--mirror", "none", "mini"]) == EXIT_INPUT
+    assert "--mirror: none goes alone" in capsys.readouterr().err
+    assert (", ".join(Protocol().mirror) or "none") == MIRROR_DEFAULT
+
+
+def test_eval_refuses_a_kept_model_learned_another_way(tmp_path, monkeypatch, capsys):
+    from schemalang.agent import evaluation
+
+    def learned(job, path, **_):
+        path.write_text(f"# {evaluation.learned_by(job)}; window w.\n" + EXAMPLE.read_text())
+
+    monkeypatch.setattr(evaluation, "run_learn", learned)
+    args = ["eval", "--frames", "2000", "--max-frames", "10", "--no-baselines", "-o", str(tmp_path)]
+    assert main([*args, "--json"]) == 0
+    capsys.readouterr()
+    assert main([*args, "--mirror", "mini"]) == EXIT_INPUT  # the kept Mini models are not mirrored
+    err = capsys.readouterr().err
+    assert "mini-seed0.schema: a model kept from another run" in err
+    assert "Traceback" not in err
+    assert main([*args, "--json"]) == 0  # the same settings reuse them
 
 
 def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchanged(

@@ -27,13 +27,15 @@ from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
-from schemalang.agent.training import LearnJob, run_learn
+from schemalang.agent.training import LearnJob, learned_by, run_learn
 from schemalang.envs import make, resolve
+from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_text
 from schemalang.workers import fork_pool
 
 ZERO_SHOT = ("standard", "offset-paddle", "middle-wall", "random-target", "juggling")
 NEGATIVE = "half-negative"
+LEARNED_NAMES = {"mini": "Mini", "random-negative": "RandomNegative"}  # what the protocol learns
 # Kansky et al. 2017, Table 1 (Schema Networks, zero-shot mean score per episode)
 PAPER = {
     "standard": 36.33,
@@ -57,7 +59,7 @@ class Protocol:
     aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
     vanishing: tuple[str, ...] = VANISHING  # what a plan must not lose from the model's sight
     policy: str = "explore"
-    mirror: bool = False  # learn from each frame's left-right mirror image too
+    mirror: tuple[str, ...] = ()  # the environments learned from mirror images too
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
     baselines: bool = True
@@ -101,10 +103,18 @@ class Results:
 def _learn(
     env: str, frames: int, seed: int, protocol: Protocol, path: Path, log, workers: int
 ) -> Path:
-    if not path.exists():  # a finished model is kept: re-running resumes here
-        job = LearnJob(env, frames, seed, protocol.policy, True, mirror=protocol.mirror)
-        run_learn(job, path, resume=True, workers=workers, log=lambda *a: None)
-        log(f"learned {path.name}")
+    job = LearnJob(env, frames, seed, protocol.policy, True, mirror=env in protocol.mirror)
+    if path.exists():  # a finished model is kept: re-running resumes here
+        with path.open(encoding="utf-8") as model:
+            first = model.readline()
+        if not first.startswith(f"# {learned_by(job)};"):
+            raise InputError(
+                f"{path}: a model kept from another run ({first[2:].split(';')[0].strip()!r}); "
+                "remove it, or write to another folder"
+            )
+        return path
+    run_learn(job, path, resume=True, workers=workers, log=lambda *a: None)
+    log(f"learned {path.name}")
     return path
 
 
@@ -281,6 +291,11 @@ def _cell(value: tuple[float, float] | None) -> str:
     return "—" if value is None else f"{value[0]:.2f} ± {value[1]:.2f}"
 
 
+def _mirrored(envs) -> str:
+    names = [LEARNED_NAMES[e] for e in LEARNED_NAMES if e in envs]
+    return f", {' and '.join(names)} frames mirrored too" if names else ""
+
+
 def markdown_table(results: Results) -> str:
     p = results.protocol
     negative = results.models.get("random-negative")
@@ -299,7 +314,7 @@ def markdown_table(results: Results) -> str:
     if learned:
         training += (
             f"Training: {p['train_seeds']} seed(s), {learned}, {p['policy']} policy, "
-            "deterministic engine" + (", each frame mirrored too. " if p.get("mirror") else ". ")
+            "deterministic engine" + _mirrored(p.get("mirror", ())) + ". "
         )
     if given:
         training += "Models given: " + ", ".join(given) + ". "

@@ -54,6 +54,15 @@ class LearnJob:
     mirror: bool = False  # learn from each frame's left-right mirror image too
 
 
+def learned_by(job: LearnJob) -> str:
+    """How the job learns its model, as the model file's first comment starts."""
+    mode = "deterministic" if job.deterministic else "stochastic"
+    return (
+        f"Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
+        f"policy, seed {job.seed}{', and their mirror images' if job.mirror else ''})"
+    )
+
+
 def checkpoint_dir(output: Path) -> Path:
     return output.with_name(output.name + ".ckpt")
 
@@ -181,12 +190,7 @@ def run_learn(
             text = "\n".join(finished[name]["schemas"])
             schemas += parse(text, check=False).schemas if text else []
     header = program_header(vocabulary, ACTIONS, REWARDS, OUTSIDE, dataset.window.reach, DERIVED)
-    mode = "deterministic" if job.deterministic else "stochastic"
-    default_comment = (
-        f" Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
-        f"policy, seed {job.seed}{', and their mirror images' if job.mirror else ''}); "
-        f"window {dataset.window.describe()}."
-    )
+    default_comment = f" {learned_by(job)}; window {dataset.window.describe()}."
     program = N.Program(
         header + tuple(schemas), header=(f" {comment}" if comment else default_comment,)
     )

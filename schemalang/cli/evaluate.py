@@ -15,6 +15,8 @@ from schemalang.cli.common import (
     positive_int,
 )
 
+MIRROR_DEFAULT = "none"  # what Protocol().mirror is: a test keeps the two the same
+
 
 def register(subparsers) -> None:
     from schemalang.agent.agent import DECISION_BUDGET
@@ -51,8 +53,12 @@ def register(subparsers) -> None:
     add_vanishing_argument(parser, None)
     parser.add_argument(
         "--mirror",
-        action="store_true",
-        help="learn from each frame's left-right mirror image too (see learn --mirror)",
+        nargs="*",
+        choices=("mini", "random-negative", "none"),  # evaluation.LEARNED_NAMES, unimported
+        metavar="ENV",
+        help="the environments (mini, random-negative) whose models learn from each frame's "
+        "left-right mirror image too (see learn --mirror); no ENV: both; none: neither "
+        f"(default: {MIRROR_DEFAULT})",
     )
     parser.add_argument("--models", nargs="+", type=Path, help="trained Mini models: no training")
     parser.add_argument(
@@ -93,8 +99,14 @@ def run(args: argparse.Namespace) -> int:
     protocol = dataclasses.replace(protocol, **given)
     if args.no_baselines:
         protocol = dataclasses.replace(protocol, baselines=False)
-    if args.mirror:
-        protocol = dataclasses.replace(protocol, mirror=True)
+    if args.mirror is not None:
+        from schemalang.agent.evaluation import LEARNED_NAMES
+        from schemalang.errors import InputError
+
+        mirror = tuple(LEARNED_NAMES) if not args.mirror else tuple(args.mirror)
+        if "none" in mirror and len(mirror) > 1:
+            raise InputError("--mirror: none goes alone")
+        protocol = dataclasses.replace(protocol, mirror=() if "none" in mirror else mirror)
     for path in (*(args.models or ()), *(args.negative_models or ())):
         if not path.exists():
             from schemalang.errors import InputError
