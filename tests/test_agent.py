@@ -301,6 +301,7 @@ def test_the_table_says_which_models_were_learned_and_which_given(trained, negat
     assert text.startswith(header)
     assert ("Models given: " in text) == (not trained or negative_given)
     assert ("rn.schema" in text) == negative_given
+    assert ("Mini frames mirrored too" in text) == trained  # only what this run learned
 
 
 def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
@@ -319,7 +320,7 @@ def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
 @pytest.mark.parametrize(
     "flag, mirrored",
     [
-        ([], set()),
+        ([], {"mini"}),  # the protocol's default
         (["--mirror"], {"mini", "random-negative"}),
         (["--mirror", "mini"], {"mini"}),
         (["--mirror", "none"], set()),
@@ -367,7 +368,7 @@ def test_eval_refuses_a_kept_model_learned_another_way(tmp_path, monkeypatch, ca
     args = ["eval", "--frames", "2000", "--max-frames", "10", "--no-baselines", "-o", str(tmp_path)]
     assert main([*args, "--json"]) == 0
     capsys.readouterr()
-    assert main([*args, "--mirror", "mini"]) == EXIT_INPUT  # the kept Mini models are not mirrored
+    assert main([*args, "--mirror", "none"]) == EXIT_INPUT  # the kept Mini models are mirrored
     err = capsys.readouterr().err
     assert "mini-seed0.schema: a model kept from another run" in err
     assert "Traceback" not in err

@@ -59,7 +59,10 @@ class Protocol:
     aim: int = AIM  # steps aimed ahead beyond the horizon (0: the paper's agent)
     vanishing: tuple[str, ...] = VANISHING  # what a plan must not lose from the model's sight
     policy: str = "explore"
-    mirror: tuple[str, ...] = ()  # the environments learned from mirror images too
+    # the environments learned from mirror images too: Mini's double its learning time and fill
+    # most of its models' missing paddle bounces; RandomNegative's would take the protocol
+    # past 60 minutes and 9.7 GB (docs/measurements.md, "Holes in the paddle's bounces")
+    mirror: tuple[str, ...] = ("mini",)
     curve_points: tuple[float, ...] = (0.25, 0.5, 1.0)
     variants: tuple[str, ...] = (*ZERO_SHOT, NEGATIVE)
     baselines: bool = True
@@ -291,8 +294,9 @@ def _cell(value: tuple[float, float] | None) -> str:
     return "—" if value is None else f"{value[0]:.2f} ± {value[1]:.2f}"
 
 
-def _mirrored(envs) -> str:
-    names = [LEARNED_NAMES[e] for e in LEARNED_NAMES if e in envs]
+def _mirrored(envs, learns_mini: bool, learns_negative: bool) -> str:
+    learned = {"mini": learns_mini, "random-negative": learns_negative}
+    names = [name for env, name in LEARNED_NAMES.items() if env in envs and learned[env]]
     return f", {' and '.join(names)} frames mirrored too" if names else ""
 
 
@@ -314,7 +318,7 @@ def markdown_table(results: Results) -> str:
     if learned:
         training += (
             f"Training: {p['train_seeds']} seed(s), {learned}, {p['policy']} policy, "
-            "deterministic engine" + _mirrored(p.get("mirror", ())) + ". "
+            "deterministic engine" + _mirrored(p["mirror"], results.trained, learns_negative) + ". "
         )
     if given:
         training += "Models given: " + ", ".join(given) + ". "

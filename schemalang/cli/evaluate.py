@@ -15,7 +15,7 @@ from schemalang.cli.common import (
     positive_int,
 )
 
-MIRROR_DEFAULT = "none"  # what Protocol().mirror is: a test keeps the two the same
+MIRROR_DEFAULT = "mini"  # what Protocol().mirror is: a test keeps the two the same
 
 
 def register(subparsers) -> None:

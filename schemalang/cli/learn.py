@@ -66,7 +66,7 @@ def register(subparsers) -> None:
         "--mirror",
         action="store_true",
         help="learn from each frame's left-right mirror image too (Breakout's physics is "
-        "symmetric; about twice the time; eval --mirror learns the protocol's models so)",
+        "symmetric; about twice the time; the protocol learns Mini so, see eval --mirror)",
     )
     parser.add_argument(
         "--workers", type=nonnegative_int, default=0, help="processes (0: one per core)"
