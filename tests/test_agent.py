@@ -1,7 +1,6 @@
 """The planner on the real game, the agent, play, the oracle and the evaluation protocol."""
 
 import json
-import sys
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -280,25 +279,6 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["scores"]["standard"] == results.scores["standard"]
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
-
-
-_PLAYED_HERE: list = []  # what a forked worker records stays in that worker
-
-
-def _recorded_game(protocol, game):  # module level: the workers' pool pickles it
-    _PLAYED_HERE.append((protocol.max_frames, game))
-    return 0.0, 1, 0.0
-
-
-def test_games_played_by_workers_compile_the_planner_once_before_they_fork(monkeypatch):
-    from schemalang.agent import evaluation
-
-    monkeypatch.setattr(evaluation, "play_game", _recorded_game)
-    monkeypatch.setattr(sys.modules[__name__], "_PLAYED_HERE", here := [])
-    games = [evaluation.Game("random", "standard", 1), evaluation.Game("agent", "mini", 2, EXAMPLE)]
-    outcomes = list(evaluation.play_games(Protocol(max_frames=50), games, workers=2))
-    assert outcomes == [(0.0, 1, 0.0)] * 2
-    assert here == [(1, games[1])]  # one frame of the first agent game, in this process
 
 
 @pytest.mark.parametrize(

@@ -17,7 +17,7 @@ import os
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -174,12 +174,6 @@ def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
     if workers == 1 or len(games) < 2:
         yield from (play_game(protocol, game) for game in games)
         return
-    agent_game = next((game for game in games if game.player == "agent"), None)
-    if agent_game is not None:
-        # One frame played here compiles the planner's kernels (numba: ~25 s on a cold cache)
-        # and parses a model before the workers fork and inherit both, rather than every
-        # worker compiling at once inside its first game, whose speed it then halved.
-        play_game(replace(protocol, max_frames=1), agent_game)
     with fork_pool(min(workers, len(games))) as pool:
         yield from pool.map(play_game, [protocol] * len(games), games)
 
