@@ -125,6 +125,8 @@ class Network:
                         f"schema {schema.name}: {head.ref.key} is derived; no schema may set it"
                     )
         self.n_literals = (self.lit_attr < n_attr).sum(axis=1)
+        # attributes present somewhere (bytes) -> possible_rewards: few sets recur in a game
+        self._rewards_possible_with: dict[bytes, np.ndarray] = {}
 
     # ------------------------------------------------------------------ evaluation
     def action_id(self, action: int | str | None) -> int:
@@ -263,6 +265,40 @@ class Network:
             (self.schema_names[s], (int(r), int(c)))
             for s, r, c in zip(firing.schema[keep], firing.row[keep], firing.col[keep], strict=True)
         ]
+
+    def possible_rewards(self, state: np.ndarray) -> np.ndarray:
+        """Per reward, whether any action sequence from ``state`` may ever give it (bool per
+        name in ``self.rewards``): false only where none can, at any step.
+
+        By attribute alone, ignoring cells: an attribute may be true later if it is true
+        somewhere now, is read beyond the screen, is an absence (any entry may turn false), is
+        a presence with a member that may be true, or heads an activation whose body holds
+        only attributes that may be true; a reward may come only from a schema like that. So
+        Juggling, with no brick on the screen and no schema making one, can never be
+        rewarded, which the aim need not roll out 35 candidates to learn."""
+        present = state.reshape(state.shape[0], -1).any(axis=1)
+        key = present.tobytes()
+        if key not in self._rewards_possible_with:
+            self._rewards_possible_with[key] = self._possible_rewards(present)
+        return self._rewards_possible_with[key].copy()
+
+    def _possible_rewards(self, present: np.ndarray) -> np.ndarray:
+        possible = present | self.outside
+        for d in self.derived:
+            possible[d.attribute] |= d.negated
+        activation = self.head_kind == ACTIVATE
+        while True:
+            holds = np.append(possible, True)[self.lit_attr].all(axis=1)  # padding: true
+            grown = possible.copy()
+            grown[self.head_index[holds & activation]] = True
+            for d in self.derived:  # an absence is possible already
+                grown[d.attribute] |= not d.negated and bool(grown[d.members].any())
+            if (grown == possible).all():
+                break
+            possible = grown
+        rewards = np.zeros(len(self.rewards), dtype=bool)
+        rewards[self.head_index[holds & (self.head_kind == REWARD)]] = True
+        return rewards
 
     def derived_mismatches(self, flat: np.ndarray, n_cells: int) -> np.ndarray:
         """The cells where a derived attribute of the flat state ``flat`` is not what its

@@ -573,6 +573,36 @@ def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
     assert agent.aim_plan(state, [left] * 6) == [noop] * 10
 
 
+def test_with_nothing_to_hit_and_the_ball_kept_the_aim_rolls_out_no_candidate(monkeypatch):
+    """No target anywhere and the plan (idling) catches the ball: no move can hit anything and
+    none is needed to keep the ball, so the aim gives nothing without playing its candidates
+    (only the plan and the probes that tell whether the actions matter)."""
+    agent, state = catch_world(("p0", "p1", "p2"))
+    agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
+    asked: list[tuple[int, ...]] = []
+    play = agent_module.KeptRollouts.play
+    monkeypatch.setattr(
+        agent_module.KeptRollouts,
+        "play",
+        lambda self, actions, *rest: asked.append(tuple(actions)) or play(self, actions, *rest),
+    )
+    noop, right = agent.network.actions.index("noop"), agent.network.actions.index("right")
+    attribute = CATCH_ATTRIBUTES.index
+    paddle = [attribute(part) for part in ("p0", "p1", "p2")]
+    state[paddle] = False
+    for col, part in enumerate(paddle, start=6):  # under the ball: idling catches it
+        state[part, 9, col] = True
+    state[attribute("empty")] = ~state[paddle].any(axis=0)
+    state[attribute("t")] = False
+    assert agent.aim_plan(state, [noop] * 6) is None
+    longest = max(agent.AIM_MOVES)
+    assert (right,) * longest in asked and (right,) * 2 not in asked
+    state[attribute("t"), 0, 7] = True  # a target: the candidates are played
+    asked.clear()
+    agent.aim_plan(state, [noop] * 6)
+    assert (right,) * 2 in asked
+
+
 SLIDE = """attribute paddle, wall
 action noop, left, right
 reward pain = -1

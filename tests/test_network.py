@@ -190,3 +190,56 @@ def test_predict_equals_the_reference_definition(case):
     next_state, rewards = compile_program(program).predict(state, action)
     assert np.array_equal(next_state, expected_state)
     assert np.array_equal(rewards, expected_rewards)
+
+
+# ----------------------------------------------- which rewards may ever come
+def test_a_reward_is_possible_only_through_what_may_become_true():
+    state = grid(a=[(1, 1)])
+    assert net("schema paid: b -> reward r\n").possible_rewards(state).tolist() == [False, False]
+    # a chain a -> b -> reward, whatever action the first link needs
+    chain = net("schema make: a & go -> b\nschema paid: b@(1,0) -> reward r\n")
+    assert chain.possible_rewards(state).tolist() == [True, False]
+    assert chain.possible_rewards(grid()).tolist() == [False, False]  # nothing to start from
+    # beyond the screen an outside attribute reads true: a schema on it may fire at the edge
+    hurt = "schema hurt: wall@(0,3) -> reward pain\n"
+    assert net(hurt, outside="outside wall\n").possible_rewards(grid()).tolist() == [False, True]
+    assert net(hurt).possible_rewards(grid()).tolist() == [False, False]
+
+
+def test_derived_attributes_may_be_true_as_their_members_are():
+    decls = DECLS + "attribute thing, nothing\npresence thing: a\nabsence nothing: a, b\n"
+    program = parse(decls + "schema p: thing -> reward r\nschema q: nothing -> reward pain\n")
+    network = compile_program(program)
+    state = np.zeros((5, 2, 2), dtype=bool)
+    assert network.possible_rewards(state).tolist() == [False, True]  # any entry may be empty
+    state[0, 1, 1] = True  # an a: its presence
+    assert network.possible_rewards(state).tolist() == [True, True]
+
+
+@st.composite
+def chains(draw):
+    """Short programs whose activations feed one another, on states where some attributes
+    are nowhere true: the case the analysis is for."""
+    lines = []
+    for k in range(draw(st.integers(2, 5))):
+        body = {(draw(st.sampled_from(KEYS)), draw(st.integers(-1, 1))) for _ in range(2)}
+        text = " & ".join(f"{n}@({dx},0)" for n, dx in sorted(body))
+        head = draw(st.sampled_from(["a", "b", "not a", "reward r", "reward pain"]))
+        lines.append(f"schema s{k}: {text} -> {head}")
+    program = parse(DECLS + draw(st.sampled_from(["", "outside wall\n"])) + "\n".join(lines))
+    width = draw(st.integers(1, 5))
+    state = np.array(draw(st.lists(st.booleans(), min_size=3 * width, max_size=3 * width)))
+    state = state.reshape(3, 1, width)
+    state[sorted(draw(st.sets(st.integers(0, 2))))] = False
+    return program, state
+
+
+@settings(max_examples=300, deadline=None)
+@given(chains(), st.lists(st.sampled_from(["noop", "go"]), min_size=6, max_size=6))
+def test_a_reward_said_impossible_never_comes(case, actions):
+    program, state = case
+    network = compile_program(program)
+    possible = network.possible_rewards(state)
+    for action in actions:
+        state, rewards = network.predict(state, action)
+        assert not (rewards & ~possible).any()

@@ -314,6 +314,8 @@ class PlanningAgent:
             return all(not (event := first_event(n, step)) or event[1] for n in near)
 
         planned, lost = outcome(plan)
+        if planned is None and lost is None and not self._hits_possible(state):
+            return None  # what the candidates would be played for: none hits, none is needed
         candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
         outcomes = [outcome([action] * k) for action, k in candidates]
         best, chosen = (planned[0] if planned else Fraction(0)), None
@@ -334,6 +336,12 @@ class PlanningAgent:
         if chosen is None:
             return None
         return (chosen + [noop] * first)[:first]
+
+    def _hits_possible(self, state: np.ndarray) -> bool:
+        """Whether the network may foresee a positive reward from ``state`` at all (Juggling,
+        with no brick, never does: a quarter of its aims had the plan keep every ball, and
+        rolled out every candidate to find none hitting anything)."""
+        return bool(self.network.possible_rewards(state)[self.positive].any())
 
     def centre_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """With a ball lost for certain and nothing to aim at: the plan that moves the paddle
