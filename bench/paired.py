@@ -17,8 +17,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 
 DEFAULT_GAMES = "juggling:1000:400,random-target:1000:600,middle-wall:2000:800,standard:3:800"
@@ -52,13 +54,30 @@ def positive(text: str) -> int:
     return value
 
 
+# Games run from an empty folder: ``python -m`` puts the working folder first on the path, so
+# run from a checkout both Pythons imported that checkout's package, and every ratio was ~1.
+NEUTRAL = tempfile.mkdtemp(prefix="paired-")
+
+
 def start(python: str, model: str, game: GameSpec) -> subprocess.Popen:
     command = [python, "-m", "schemalang", "play", model, game.variant, "--seed", str(game.seed)]
     command += ["--max-frames", str(game.frames), "--json"]
     try:
-        return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+        return subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=NEUTRAL)
     except OSError as error:
         sys.exit(f"cannot run {python}: {error.strerror}")
+
+
+def package_of(python: str) -> str:
+    """The folder of the schemalang package that ``python`` imports (from the empty folder)."""
+    command = [python, "-c", "import schemalang, os; print(os.path.dirname(schemalang.__file__))"]
+    try:
+        found = subprocess.run(command, capture_output=True, text=True, cwd=NEUTRAL)
+    except OSError as error:
+        sys.exit(f"cannot run {python}: {error.strerror}")
+    if found.returncode:
+        sys.exit(f"{python} cannot import schemalang: {found.stderr.strip()}")
+    return found.stdout.strip()
 
 
 def episode_of(process: subprocess.Popen) -> dict:
@@ -77,12 +96,19 @@ def main() -> None:
     )
     parser.add_argument("--rounds", type=positive, default=2)
     args = parser.parse_args()
+    model = os.path.abspath(args.model)
+    if not os.path.isfile(model):
+        sys.exit(f"{args.model}: no such model file")
+    this_package, base_package = package_of(sys.executable), package_of(args.baseline_python)
+    if this_package == base_package:
+        sys.exit(f"both Pythons import the same schemalang ({this_package}): nothing to compare")
+    print(f"this: {this_package}\nbaseline: {base_package}\n")
     games = args.games
     for game in games:  # warm the compiled kernels' caches of both checkouts
         warm = GameSpec(game.variant, game.seed, 30)
         runs = [
-            start(sys.executable, args.model, warm),
-            start(args.baseline_python, args.model, warm),
+            start(sys.executable, model, warm),
+            start(args.baseline_python, model, warm),
         ]
         for run in runs:
             episode_of(run)
@@ -91,8 +117,8 @@ def main() -> None:
     total_this = total_base = 0.0
     for round_ in range(1, args.rounds + 1):
         for game in games:
-            this_run = start(sys.executable, args.model, game)
-            base_run = start(args.baseline_python, args.model, game)
+            this_run = start(sys.executable, model, game)
+            base_run = start(args.baseline_python, model, game)
             this, base = episode_of(this_run), episode_of(base_run)
             same = all(this[k] == base[k] for k in ("score", "frames", "decisions"))
             total_this += this["wall_time"]
