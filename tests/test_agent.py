@@ -573,10 +573,12 @@ def test_with_no_brick_in_reach_aiming_still_keeps_the_ball():
     assert agent.aim_plan(state, [left] * 6) == [noop] * 10
 
 
-def test_with_nothing_to_hit_and_the_ball_kept_the_aim_rolls_out_no_candidate(monkeypatch):
-    """No target anywhere and the plan (idling) catches the ball: no move can hit anything and
-    none is needed to keep the ball, so the aim gives nothing without playing its candidates
-    (only the plan and the probes that tell whether the actions matter)."""
+def test_with_nothing_to_hit_the_aim_plays_only_the_candidates_it_needs(monkeypatch):
+    """No target anywhere, the paddle under the ball. Idling catches it: no move can hit
+    anything and none is needed, so the aim gives nothing without playing its candidates (only
+    the plan and the probes that tell whether the actions matter). Six moves left lose it: the
+    first candidate, idling, keeps it over the whole aim, and no later one can keep it longer,
+    so none is played."""
     agent, state = catch_world(("p0", "p1", "p2"))
     agent = PlanningAgent(agent.network, horizon=6, decision_budget=None, aim=30)
     asked: list[tuple[int, ...]] = []
@@ -586,21 +588,25 @@ def test_with_nothing_to_hit_and_the_ball_kept_the_aim_rolls_out_no_candidate(mo
         "play",
         lambda self, actions, *rest: asked.append(tuple(actions)) or play(self, actions, *rest),
     )
-    noop, right = agent.network.actions.index("noop"), agent.network.actions.index("right")
+    names = agent.network.actions
+    noop, left, right = names.index("noop"), names.index("left"), names.index("right")
     attribute = CATCH_ATTRIBUTES.index
     paddle = [attribute(part) for part in ("p0", "p1", "p2")]
     state[paddle] = False
-    for col, part in enumerate(paddle, start=6):  # under the ball: idling catches it
+    for col, part in enumerate(paddle, start=6):
         state[part, 9, col] = True
     state[attribute("empty")] = ~state[paddle].any(axis=0)
     state[attribute("t")] = False
-    assert agent.aim_plan(state, [noop] * 6) is None
     longest = max(agent.AIM_MOVES)
+    assert agent.aim_plan(state, [noop] * 6) is None
     assert (right,) * longest in asked and (right,) * 2 not in asked
-    state[attribute("t"), 0, 7] = True  # a target: the candidates are played
+    asked.clear()
+    assert agent.aim_plan(state, [left] * 6) == [noop] * 10
+    assert (right,) * 2 not in asked and (left,) * 2 not in asked
+    state[attribute("t"), 0, 7] = True  # a target: every candidate is played for its rate
     asked.clear()
     agent.aim_plan(state, [noop] * 6)
-    assert (right,) * 2 in asked
+    assert (right,) * 2 in asked and (left,) * 2 in asked
 
 
 SLIDE = """attribute paddle, wall

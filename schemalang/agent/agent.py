@@ -18,6 +18,7 @@ import hashlib
 import time
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import cache
 
 import numpy as np
 
@@ -314,14 +315,18 @@ class PlanningAgent:
             return all(not (event := first_event(n, step)) or event[1] for n in near)
 
         planned, lost = outcome(plan)
-        if planned is None and lost is None and not self._hits_possible(state):
+        hits = self._hits_possible(state)
+        if planned is None and lost is None and not hits:
             return None  # what the candidates would be played for: none hits, none is needed
         candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
-        outcomes = [outcome([action] * k) for action, k in candidates]
+        outcome_of = cache(lambda action, k: outcome([action] * k))
         best, chosen = (planned[0] if planned else Fraction(0)), None
-        for (action, k), (aimed, _) in zip(candidates, outcomes, strict=True):
-            if aimed and aimed[0] > best and robust(action, k, aimed[1]):
-                best, chosen, first = aimed[0], [action] * k, aimed[1]
+        if hits:  # else every rate is None
+            # every candidate played before any is tested: the order their rollouts share best
+            rates = [outcome_of(action, k)[0] for action, k in candidates]
+            for (action, k), aimed in zip(candidates, rates, strict=True):
+                if aimed and aimed[0] > best and robust(action, k, aimed[1]):
+                    best, chosen, first = aimed[0], [action] * k, aimed[1]
         if chosen is None and planned is not None:  # the plan's own catch is the best: kept
             chosen, first = plan, planned[1]
         if chosen is None and lost is not None:
@@ -329,7 +334,10 @@ class PlanningAgent:
             # knows no bounce), but the plan loses the ball beyond the horizon: the move that
             # keeps it longest, up to the step the plan would lose it at
             latest = lost
-            for (action, k), (_, penalty) in zip(candidates, outcomes, strict=True):
+            for action, k in candidates:
+                if latest > self.aim:
+                    break  # one keeps it over the whole aim: no later one can keep it longer
+                _, penalty = outcome_of(action, k)
                 survives = self.aim + 1 if penalty is None else penalty
                 if survives > latest and robust(action, k, lost + 1):
                     latest, chosen, first = survives, [action] * k, lost
