@@ -148,12 +148,13 @@ class Firings:
         self.occ_ptr = np.zeros(n_attr + 1, dtype=np.int64)
         np.cumsum(np.bincount(attr, minlength=n_attr), out=self.occ_ptr[1:])
         keys = np.stack([attr, gate_attr, gate_drow, gate_dcol])[:, order]
-        starts = np.flatnonzero(np.r_[True, (keys[:, 1:] != keys[:, :-1]).any(axis=0)])
+        # a run starts at the first occurrence, if there is one (a network may have no schema)
+        starts = np.flatnonzero(np.r_[attr.size > 0, (keys[:, 1:] != keys[:, :-1]).any(axis=0)])
         self.gate_drow, self.gate_dcol = keys[2:, starts]
         self.gate_first = np.append(starts, attr.size)
         owner, gate_attr = keys[:2, starts]
         groups = np.flatnonzero(
-            np.r_[True, (owner[1:] != owner[:-1]) | (gate_attr[1:] != gate_attr[:-1])]
+            np.r_[starts.size > 0, (owner[1:] != owner[:-1]) | (gate_attr[1:] != gate_attr[:-1])]
         )
         self.group_attr = gate_attr[groups]
         self.group_first = np.append(groups, starts.size)

@@ -552,6 +552,20 @@ def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
     assert neg == [] and "left" in result.actions[:5]
 
 
+def test_a_network_with_no_schema_idles_and_rolls_out_unchanged():
+    """A program of declarations only (a file being started): nothing ever changes, so the
+    plan idles and the rollout keeps the state (the firings' index had crashed on it)."""
+    network = compile_program(parse("attribute a, wall\naction noop, go\nreward pain = -1\n"))
+    state = np.zeros((2, 2, 3), dtype=bool)
+    state[0, 0, 0] = True
+    result = Planner(network, horizon=3).decide(state)
+    assert result.status is Status.UNREACHABLE and result.actions == ("noop",) * 3
+    states, rewards = incremental_rollout(
+        network, state, ["go", "noop"], EffectiveFirings(network, state)
+    )
+    assert all(np.array_equal(s, state) for s in states) and not any(r.any() for r in rewards)
+
+
 def test_a_finished_problem_is_freed_without_the_garbage_collector():
     """A decision's unrolling (tens of MB on a game frame) goes when its problem does, not
     at the collector's next full pass: nothing in a problem points back at it."""
