@@ -215,6 +215,8 @@ class Problem:
         # whether a plan can lose anything, a penalty or the watched object (the procedure
         # skips avoiding losses otherwise)
         self.penalizing = bool(self.negative.size or vanishing)
+        # whether any action sequence may ever give a positive reward (by attribute alone)
+        self._rewardable = bool(network.possible_rewards(state)[self.positive].any())
 
     @property
     def horizon(self) -> int:
@@ -352,6 +354,8 @@ class Problem:
 
     # ------------------------------------------------------------------ reading models
     def _actions(self, steps: int) -> tuple[str, ...]:
+        """The model's first ``steps`` actions: the first action where it chose none (a step
+        encoded nowhere, or not built)."""
         true = self.sat.true_set()
         names = self.network.actions
         plan = []
@@ -359,7 +363,7 @@ class Problem:
             ids = self.encoder.vars.lookup(step.actions).tolist()
             chosen = [i for i, v in enumerate(ids) if v in true]
             plan.append(names[chosen[0]] if chosen else names[0])
-        return tuple(plan)
+        return (*plan, *[names[0]] * (steps - len(plan)))
 
     def model_entries(self, t: int) -> tuple[np.ndarray, np.ndarray]:
         """Layer t's encoded unknown entries (flat ``attribute*cells + cell``) and their values
@@ -423,6 +427,9 @@ class Problem:
         return self._earliest(self._deadline(timeout))
 
     def _earliest(self, deadline: _Deadline) -> PlanResult:
+        if not self._rewardable:
+            # none can ever come (Juggling has no brick): nothing to unroll the horizon for
+            return self._finish(PlanResult(Status.UNREACHABLE))
         bound = self._earliest_possible(deadline)
         for h in range(bound or self.horizon + 1, self.horizon + 1):
             if self._reach(h, deadline) < h:
@@ -533,6 +540,18 @@ class Problem:
         # penalty it can), and encoding every step's cone for nothing had made them the
         # costliest: Juggling's, out of budget at step 30 of 40 after 400,000 clauses.
         idle_takes = self._idle_penalty_steps(self.horizon)
+        if not idle_takes and not self.vanishing and not self.unrolled.out_of_time:
+            # idling takes none: the answer the pass below gives, every step's penalty avoided
+            # by idling and none certain, without the forward pass it needs when no reward was
+            # looked for (most of Juggling's decisions: 86 of 96 in 1,000 frames)
+            return self._finish(
+                PlanResult(
+                    Status.UNREACHABLE,
+                    actions=idle,
+                    considered=self.horizon,
+                    complete=True,
+                )
+            )
         deferred: list[int] = []  # steps whose penalty idling avoids, not encoded yet
         planned = False  # a plan that avoids more than idling was found
         for t in range(1, self.horizon + 1):
@@ -573,10 +592,10 @@ class Problem:
                 self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
                 complete = self._fewest_vanishings(kept, span, deadline)
                 planned = True
-        steps = len(self.unrolled.steps)
+        steps = self._plan_length()
         if planned:
             if not self.sat.has_model:  # take a model that keeps the choices made
-                self._solve_trying(kept, [idle[:steps]], {"budget": None})
+                self._solve_trying(kept, [idle[: len(self.unrolled.steps)]], {"budget": None})
             actions, penalties = self._actions(steps), self._penalties_in_model(span)
         else:  # nothing avoids more than idling: idling, the model any solve here would give
             actions, penalties = idle[:steps], tuple(t for t in idle_takes if t <= span)
@@ -591,6 +610,17 @@ class Problem:
                 vanishings=self._imagined_vanishings(actions, span),
             )
         )
+
+    def _plan_length(self) -> int:
+        """The steps a plan avoiding penalties spans: those unrolled, which the search for a
+        reward built to the horizon unless the budget or memory cut it. Where no reward is
+        possible that search built nothing, and the steps after the last penalty asked about
+        are not built: the horizon then, its steps beyond encoded nowhere and so the first
+        action (``_actions``), as they were when built."""
+        u = self.unrolled
+        if self._rewardable or u.cut or u.out_of_time:
+            return len(u.steps)
+        return u.requested
 
     def _kept_avoided(self, deferred: list[int]) -> list[int]:
         """The literals that keep the penalties at the ``deferred`` steps avoided, encoded now

@@ -4,6 +4,7 @@ import gc
 import itertools
 import time
 import weakref
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from schemalang.solver.unroll import EffectiveFirings, Firings, Unrolled, prev_v
 from schemalang.solver.work import WorkBudget
 
 from schemalang import compile_program, parse
+from schemalang import nodes as N
 from schemalang.errors import UsageError
 from schemalang.network import DEACTIVATE
 
@@ -530,11 +532,9 @@ def test_penalties_that_idling_avoids_are_not_encoded_until_a_search_needs_them(
         assert result.stats.clauses_emitted == 0 and result.stats.solver_calls == 0
 
 
-def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
+def riding_mark_world():
     """A mark rides right from cell 0 and falls off the end at step 6, a penalty, unless a
-    `left` drops it quietly first; a `right` while it rides is a penalty at once. The
-    earliest possible penalty (step 1, a `right`) is one idling avoids: the plan must still
-    look on and avoid the fall, which idling takes."""
+    `left` drops it quietly first; a `right` while it rides is a penalty at once."""
     program = (
         "attribute m, wall\naction noop, left, right\nreward pain = -1\noutside wall\n"
         "schema rides: m@(-1,0) & noop -> m\nschema rides_on: m@(-1,0) & right -> m\n"
@@ -544,6 +544,13 @@ def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
     network = compile_program(parse(program), ["m", "wall"])
     state = np.zeros((2, 1, 6), dtype=bool)
     state[0, 0, 0] = True
+    return network, state
+
+
+def test_the_earliest_penalty_idling_takes_is_avoided_past_one_it_avoids():
+    """The earliest possible penalty (step 1, a `right`) is one idling avoids: the plan must
+    still look on and avoid the fall, which idling takes."""
+    network, state = riding_mark_world()
     _, _, idling = rollout(network, state, ["noop"] * 8)
     assert idling == [6]
     result = Planner(network, horizon=8).decide(state)
@@ -564,6 +571,54 @@ def test_a_network_with_no_schema_idles_and_rolls_out_unchanged():
         network, state, ["go", "noop"], EffectiveFirings(network, state)
     )
     assert all(np.array_equal(s, state) for s in states) and not any(r.any() for r in rewards)
+
+
+def test_with_no_reward_possible_only_what_the_penalties_need_is_unrolled():
+    """No positive reward can ever come (none is declared): the search for one builds nothing,
+    and avoiding the fall builds the forward pass to the fall's step 6 only. The plan still
+    spans the horizon, as it does when the whole horizon is built first (as a possible reward
+    makes the search do); where idling takes no penalty (the phantom), nothing is built."""
+    network, state = riding_mark_world()
+    with Planner(network, horizon=8).problem(state) as problem:
+        lazy = problem.decide()
+    with Planner(network, horizon=8).problem(state) as problem:
+        problem._rewardable = True
+        built = problem.decide()
+    assert lazy.stats.unrolled_steps == 6 and built.stats.unrolled_steps == 8
+    assert len(lazy.actions) == 8 and lazy.actions == built.actions
+    assert (lazy.penalties, lazy.considered, lazy.complete) == (
+        built.penalties,
+        built.considered,
+        built.complete,
+    )
+    network, state = phantom_penalty_world()
+    with Planner(network, horizon=3).problem(state) as problem:
+        idle = problem.decide()
+    assert idle.actions == ("noop",) * 3 and idle.stats.unrolled_steps == 0 and idle.complete
+
+
+@SETTINGS
+@given(problems())
+def test_a_decision_is_the_same_whether_or_not_a_reward_was_looked_for(case):
+    """Where no positive reward is possible (the program's are dropped), unrolling only as far
+    as the penalties need gives the decision that building the whole horizon first (to look
+    for a reward) gives."""
+    program, state, horizon = case
+    unrewarded = [
+        item
+        for item in program.items
+        if not (isinstance(item, N.Schema) and isinstance(item.head, N.RewardHead))
+        or item.head.name == "pain"
+    ]
+    network = compile_program(replace(program, items=tuple(unrewarded)))
+    results = []
+    for rewardable in (None, True):
+        with Planner(network, horizon=horizon).problem(state) as problem:
+            if rewardable:
+                problem._rewardable = True
+            result = problem.decide()
+            results.append((result.status, result.actions, result.penalties, result.considered))
+    assert results[0] == results[1]
 
 
 def test_a_finished_problem_is_freed_without_the_garbage_collector():
