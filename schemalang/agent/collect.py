@@ -156,10 +156,13 @@ def collect_rows(
     progress: Callable[[int], None] | None = None,
     workers: int = 0,
     mirror: bool = False,
+    upside_down: bool = False,
 ) -> Dataset:
     """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``);
     with ``mirror``, of their left-right mirror images too (:mod:`schemalang.agent.mirror`),
-    and ``progress`` counts the mirrored frames as well (up to twice ``frames``).
+    and ``progress`` counts the mirrored frames as well (up to twice ``frames``); with
+    ``upside_down``, of the upside-down images of the steps :func:`near_top_wall` (and of
+    their mirror images), which ``progress`` does not count.
 
     More than CHUNK_FRAMES frames are played as independent streams of CHUNK_FRAMES (the first
     is the stream a shorter run plays), ``workers`` processes at a time (0: one per core), and
@@ -167,7 +170,8 @@ def collect_rows(
     """
     sizes = [min(CHUNK_FRAMES, frames - start) for start in range(0, frames, CHUNK_FRAMES)]
     jobs = [
-        (env_name, n, seed, policy, deterministic, window, i, mirror) for i, n in enumerate(sizes)
+        (env_name, n, seed, policy, deterministic, window, i, mirror, upside_down)
+        for i, n in enumerate(sizes)
     ]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     passes = 2 if mirror else 1
@@ -234,28 +238,69 @@ def _count(done_in_stream: int) -> None:
 
 
 def _collect_stream(
-    env_name, frames, seed, policy, deterministic, window, stream, mirror, progress
+    env_name, frames, seed, policy, deterministic, window, stream, mirror, upside_down, progress
 ):
     vocabulary = vocabulary_of(env_name)
     store = new_row_store(vocabulary, window)
+    # the upside-down images of both passes, in a store of their own: runs of steps near the
+    # top wall, each an episode
+    turned = new_row_store(vocabulary, window) if upside_down else None
+    upturn = Mirror(vocabulary, ACTIONS, vertical=True)
+    ball = vocabulary.index("ball")
+
+    def turning(steps):
+        return steps if turned is None else _turning_near_top_wall(steps, turned, upturn, ball)
+
     played = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
-    add_transitions(store, played, progress)
-    if not mirror:
-        return store.dataset()
-    # the stream played again (it is seeded), mirrored, into a store of its own, whose rows
-    # continue from the mirrored previous frame: holding the frames between the two passes
-    # would take 14 GB for a stream of Mini
-    mirrored = new_row_store(vocabulary, window)
-    flip = Mirror(vocabulary, ACTIONS)
-    again = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
-    images = (None if t is None else mirrored_transition(t, flip) for t in again)
-    add_transitions(mirrored, images, progress and (lambda done: progress(frames + done)))
-    return merge_datasets([store.dataset(), mirrored.dataset()], n_parts=2)
+    add_transitions(store, turning(played), progress)
+    parts = [store.dataset()]
+    if mirror:
+        # the stream played again (it is seeded), mirrored, into a store of its own, whose
+        # rows continue from the mirrored previous frame: holding the frames between the two
+        # passes would take 14 GB for a stream of Mini
+        mirrored = new_row_store(vocabulary, window)
+        flip = Mirror(vocabulary, ACTIONS)
+        again = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
+        images = (None if t is None else mirrored_transition(t, flip) for t in again)
+        add_transitions(
+            mirrored, turning(images), progress and (lambda done: progress(frames + done))
+        )
+        parts.append(mirrored.dataset())
+    if turned is not None and turned.transitions:
+        parts.append(turned.dataset())
+    return parts[0] if len(parts) == 1 else merge_datasets(parts, n_parts=len(parts))
+
+
+TOP_WALL_REACH = 8  # rows below the top wall within which a ball's step is turned upside down
+
+
+def near_top_wall(transition: Transition, ball: int, reach: int = TOP_WALL_REACH) -> bool:
+    """Whether ``transition`` has a ball, and every ball pixel of its two states lies within
+    ``reach`` rows below the top wall: far from the paddle and the floor, whose bounce and
+    loss have an up and a down, so that the step's upside-down image is physics too."""
+    rows = np.flatnonzero((transition.state[ball] | transition.next_state[ball]).any(axis=1))
+    return rows.size > 0 and rows[-1] < C.WALL_THICKNESS + reach
+
+
+def _turning_near_top_wall(steps, store: RowStore, upturn: Mirror, ball: int):
+    """Yield every item of ``steps``, feeding ``store`` the upside-down image of each step
+    :func:`near_top_wall`, a run of them as one episode."""
+    running = False
+    for item in steps:
+        if item is not None and near_top_wall(item, ball):
+            image = mirrored_transition(item, upturn)
+            if not running:
+                store.start_episode(image.state)
+                running = True
+            _add_step(store, image)
+        else:
+            running = False
+        yield item
 
 
 def mirrored_transition(transition: Transition, mirror: Mirror) -> Transition:
     """``transition`` as it plays in the mirrored game."""
-    width = transition.state.shape[2]
+    _, height, width = transition.state.shape
     masked = transition.masked
     return Transition(
         mirror.state(transition.state),
@@ -263,7 +308,7 @@ def mirrored_transition(transition: Transition, mirror: Mirror) -> Transition:
         mirror.state(transition.next_state),
         transition.reward,
         transition.predictable,
-        None if masked is None else mirror.cells(masked, width),
+        None if masked is None else mirror.cells(masked, height, width),
     )
 
 
@@ -283,13 +328,14 @@ def add_transitions(
         if not started:
             store.start_episode(item.state)
             started = True
-        store.add(
-            item.action,
-            item.next_state,
-            int(np.sign(item.reward)),
-            item.predictable,
-            masked=item.masked,
-        )
+        _add_step(store, item)
         done += 1
         if progress and done % PROGRESS_EVERY == 0:
             progress(done)
+
+
+def _add_step(store: RowStore, step: Transition) -> None:
+    """``step`` recorded in ``store``, which holds its state already."""
+    store.add(
+        step.action, step.next_state, int(np.sign(step.reward)), step.predictable, step.masked
+    )

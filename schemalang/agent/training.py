@@ -52,6 +52,7 @@ class LearnJob:
     budget: int = 2000
     min_support: float = 3.0
     mirror: bool = False  # learn from each frame's left-right mirror image too
+    upside_down: bool = False  # and from the upside-down image of each step near the top wall
 
 
 def learned_by(job: LearnJob) -> str:
@@ -59,7 +60,8 @@ def learned_by(job: LearnJob) -> str:
     mode = "deterministic" if job.deterministic else "stochastic"
     return (
         f"Learned by schemalang from {job.frames} frames of {job.env} ({mode}, {job.policy} "
-        f"policy, seed {job.seed}{', and their mirror images' if job.mirror else ''})"
+        f"policy, seed {job.seed}{', and their mirror images' if job.mirror else ''}"
+        f"{', and upside down near the top wall' if job.upside_down else ''})"
     )
 
 
@@ -90,6 +92,7 @@ def _cached_or_collected(
         progress=collected,
         workers=workers,
         mirror=job.mirror,
+        upside_down=job.upside_down,
     )
     return dataset, saver.submit(save_dataset, dataset, rows_path)
 

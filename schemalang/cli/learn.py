@@ -69,6 +69,12 @@ def register(subparsers) -> None:
         "symmetric; about twice the time; the protocol learns Mini so, see eval --mirror)",
     )
     parser.add_argument(
+        "--upside-down",
+        action="store_true",
+        help="learn from the upside-down image of each step near the top wall too (walls and "
+        "bricks turn a ball alike from above and below; Mini alone shows no fall onto a wall)",
+    )
+    parser.add_argument(
         "--workers", type=nonnegative_int, default=0, help="processes (0: one per core)"
     )
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -99,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         budget=args.budget,
         min_support=args.min_support,
         mirror=args.mirror,
+        upside_down=args.upside_down,
     )
     bars: dict[str, Progress] = {}
 
@@ -118,7 +125,17 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"{report['output']}: {report['schemas']} schemas for {report['targets']} targets "
             f"from {report['rows']} distinct rows ({report['frames']} frames"
-            f"{', half of them mirror images' if args.mirror else ''}, "
+            f"{', half of them mirror images' if args.mirror else ''}"
+            f"{_upside_down_count(args, report)}, "
             f"{report['excluded_unpredictable_steps']} unpredictable steps left out)"
         )
     return 0
+
+
+def _upside_down_count(args: argparse.Namespace, report: dict) -> str:
+    """How many of the report's frames are upside-down images (those beyond the played ones
+    and their mirror images), as the summary line says it."""
+    if not args.upside_down:
+        return ""
+    played = args.frames * (2 if args.mirror else 1)
+    return f", {report['frames'] - played} upside-down images"
