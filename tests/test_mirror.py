@@ -234,9 +234,9 @@ def test_learning_upside_down_adds_the_images_of_the_steps_near_the_top_wall():
 def test_learn_upside_down_says_so_in_the_model_and_the_report(tmp_path):
     out = tmp_path / "m.schema"
     args = ("mini", "--frames", "800", "--seed", "2", "--deterministic", "--policy", "explore")
+    command = [sys.executable, "-m", "schemalang", "learn", *args, "--upside-down"]
     result = subprocess.run(
-        [sys.executable, "-m", "schemalang", "learn", *args, "--upside-down", "--quiet"]
-        + ["-o", str(out)],
+        [*command, "--quiet", "-o", str(out)],
         capture_output=True,
         text=True,
         timeout=600,
