@@ -248,3 +248,22 @@ def test_learn_upside_down_says_so_in_the_model_and_the_report(tmp_path):
     assert near > 0
     assert f"({800 + near} frames, {near} upside-down images," in result.stdout
     assert "seed 2, and upside down near the top wall)" in out.read_text().splitlines()[0]
+
+
+def test_turning_upside_down_twice_gives_the_state_back_and_keeps_the_actions():
+    env = make("standard", entities=True)
+    _, info = env.reset(seed=1)
+    for _ in range(30):
+        _, _, _, _, info = env.step(C.LEFT)
+    state = info["entities"]
+    names = list(env.unwrapped.vocabulary.names)
+    upturn = Mirror(names, ACTIONS, vertical=True)
+    turned = upturn.state(state)
+    assert not np.array_equal(turned, state)
+    assert np.array_equal(upturn.state(turned), state)
+    assert np.array_equal(
+        turned[names.index("paddle[0,3]")], state[names.index("paddle[0,0]")][::-1]
+    )
+    assert names[upturn.attributes[names.index("moving[1,2]")]] == "moving[1,-2]"
+    assert [ACTIONS[upturn.action(a)] for a in range(3)] == ["noop", "left", "right"]
+    assert list(upturn.cells(np.array([5, 94 * 2 + 10]), 117, 94)) == [94 * 114 + 10, 94 * 116 + 5]

@@ -39,29 +39,26 @@ class Mirror:
     def __init__(self, vocabulary: Sequence[str], actions: Sequence[str], vertical: bool = False):
         self.vertical = vertical
         self.axis = 0 if vertical else 1  # the flipped axis of a (row, col) grid
+        # the index of ``family[u, v]`` along it: u is a column, v a row
+        self._flipped_index = 1 - self.axis
         names = list(vocabulary)
         index = {name: i for i, name in enumerate(names)}
         extents: dict[str, int] = {}  # per object family, its parts along the flipped axis
         for name in names:
             found = _INDEXED.fullmatch(name)
             if found and found.group(1) != MOTION:
-                family, along = found.group(1), int(found.group(2 + self.axis_of_parts))
+                family, along = found.group(1), int(found.group(2 + self._flipped_index))
                 extents[family] = max(extents.get(family, 0), along + 1)
         self.attributes = np.array([index[self._mirrored_name(n, extents)] for n in names])
         swapped = {} if vertical else SWAPPED_ACTIONS
         self.actions = [actions.index(swapped.get(a, a)) for a in actions]
-
-    @property
-    def axis_of_parts(self) -> int:
-        """Which index of ``family[u, v]`` (0: u, the column) runs along the flipped axis."""
-        return 1 if self.vertical else 0
 
     def _mirrored_name(self, name: str, extents: dict[str, int]) -> str:
         found = _INDEXED.fullmatch(name)
         if not found:
             return name
         family, indices = found.group(1), [int(found.group(2)), int(found.group(3))]
-        k = self.axis_of_parts
+        k = self._flipped_index
         if family == MOTION:
             indices[k] = -indices[k]
         else:
