@@ -69,13 +69,18 @@ def test_a_mirrored_game_plays_as_the_mirror_image_of_the_game(variant):
     assert compared > 100 and bounces > 0
 
 
-def test_mirroring_twice_gives_the_state_back_and_swaps_left_and_right():
+def _standard_state() -> tuple[np.ndarray, list[str]]:
+    """A Standard entity state with the paddle moved off its start, and its attribute names."""
     env = make("standard", entities=True)
     _, info = env.reset(seed=1)
     for _ in range(30):
         _, _, _, _, info = env.step(C.LEFT)
-    state = info["entities"]
     names = list(env.unwrapped.vocabulary.names)
+    return info["entities"], names
+
+
+def test_mirroring_twice_gives_the_state_back_and_swaps_left_and_right():
+    state, names = _standard_state()
     mirror = Mirror(names, ACTIONS)
     flipped = mirror.state(state)
     assert not np.array_equal(flipped, state)
@@ -251,12 +256,7 @@ def test_learn_upside_down_says_so_in_the_model_and_the_report(tmp_path):
 
 
 def test_turning_upside_down_twice_gives_the_state_back_and_keeps_the_actions():
-    env = make("standard", entities=True)
-    _, info = env.reset(seed=1)
-    for _ in range(30):
-        _, _, _, _, info = env.step(C.LEFT)
-    state = info["entities"]
-    names = list(env.unwrapped.vocabulary.names)
+    state, names = _standard_state()
     upturn = Mirror(names, ACTIONS, vertical=True)
     turned = upturn.state(state)
     assert not np.array_equal(turned, state)

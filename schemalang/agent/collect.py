@@ -245,11 +245,12 @@ def _collect_stream(
     # the upside-down images of both passes, in a store of their own: runs of steps near the
     # top wall, each an episode
     turned = new_row_store(vocabulary, window) if upside_down else None
-    upturn = Mirror(vocabulary, ACTIONS, vertical=True)
-    ball = vocabulary.index("ball")
 
     def turning(steps):
-        return steps if turned is None else _turning_near_top_wall(steps, turned, upturn, ball)
+        if turned is None:
+            return steps
+        upturn = Mirror(vocabulary, ACTIONS, vertical=True)
+        return _turning_near_top_wall(steps, turned, upturn, vocabulary.index("ball"))
 
     played = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
     add_transitions(store, turning(played), progress)
