@@ -198,6 +198,11 @@ class BreakoutEngine:
             self._bricks_summary = (self.bricks_stamp, removed, positive)
         return self._bricks_summary
 
+    @property
+    def positive_bricks_left(self) -> bool:
+        """Whether a brick that rewards a hit is left."""
+        return self._summary()[2]
+
     def set_border_walls(self) -> None:
         """Side walls over the full height and the top wall, ``wall_thickness`` px thick."""
         t, w, h = self.rules.wall_thickness, self.width, self.height
@@ -451,7 +456,7 @@ class BreakoutEngine:
 
     def _end_game(self) -> int:
         reward = 0
-        if self.rules.win_when_cleared and not self._summary()[2]:
+        if self.rules.win_when_cleared and not self.positive_bricks_left:
             self.done = True
         # The original removes caught balls from the list it is iterating over, so a ball right
         # after a caught one is not looked at in that step (it is caught one step later).

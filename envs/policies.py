@@ -37,6 +37,12 @@ def mixed_policy(engine: BreakoutEngine, rng: np.random.Generator) -> int:
 def _track(engine: BreakoutEngine, rng: np.random.Generator, probability: float) -> int:
     if rng.random() >= probability or not engine.balls:
         return int(rng.integers(3))
+    return following_action(engine)
+
+
+def following_action(engine: BreakoutEngine) -> int:
+    """The action that moves the paddle's centre toward the lowest descending ball (any ball
+    if none descends; there must be one)."""
     table = C.VELOCITIES[engine.radius]
     falling = [b for b in engine.balls if table[b.vidx][1] < 0] or engine.balls
     target = min(falling, key=lambda b: b.y).x

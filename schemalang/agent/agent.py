@@ -22,6 +22,7 @@ from functools import cache
 
 import numpy as np
 
+from schemalang.agent.aiming import AIM_MOVES, aim_candidates, fastest, hit_rate
 from schemalang.network import Network
 from schemalang.solver.plan import Budget, Planner, Status
 from schemalang.solver.rollout import (
@@ -228,7 +229,7 @@ class PlanningAgent:
             plan = self.loop_break_plan(state, plan) or plan
         return tuple(plan), goal, bool(result.actions)
 
-    AIM_MOVES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 14, 16, 19, 22, 25, 29, 33)
+    AIM_MOVES = AIM_MOVES
 
     def aim_plan(self, state: np.ndarray, plan: list[int]) -> list[int] | None:
         """Aiming beyond the horizon, for a plan that reaches no reward within it: of the plan
@@ -291,9 +292,8 @@ class PlanningAgent:
             if not rewards:
                 return None, None
             table = np.array(rewards)  # one array, not two numpy calls a step
-            hits = np.flatnonzero(table[:, self.positive].any(1) & ~table[:, self.negative].any(1))
+            rate = hit_rate(table[:, self.positive].any(1) & ~table[:, self.negative].any(1))
             penalty = len(rewards) if table[-1, self.negative].any() else None
-            rate = (Fraction(hits.size, len(rewards)), int(hits[0]) + 1) if hits.size else None
             return rate, penalty
 
         base = first_event(plan, reach, keep=True)
@@ -318,15 +318,16 @@ class PlanningAgent:
         hits = self._hits_possible(state)
         if planned is None and lost is None and not hits:
             return None  # what the candidates would be played for: none hits, none is needed
-        candidates = [(noop, 0), *((a, k) for a in moves for k in self.AIM_MOVES)]
+        candidates = aim_candidates(noop, moves, self.AIM_MOVES)
         outcome_of = cache(lambda action, k: outcome([action] * k))
-        best, chosen = (planned[0] if planned else Fraction(0)), None
+        chosen = None
         if hits:  # else every rate is None
             # every candidate played before any is tested: the order their rollouts share best
             rates = [outcome_of(action, k)[0] for action, k in candidates]
-            for (action, k), aimed in zip(candidates, rates, strict=True):
-                if aimed and aimed[0] > best and robust(action, k, aimed[1]):
-                    best, chosen, first = aimed[0], [action] * k, aimed[1]
+            found = fastest(candidates, rates, robust, planned[0] if planned else Fraction(0))
+            if found is not None:
+                (action, k), first = found
+                chosen = [action] * k
         if chosen is None and planned is not None:  # the plan's own catch is the best: kept
             chosen, first = plan, planned[1]
         if chosen is None and lost is not None:

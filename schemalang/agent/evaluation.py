@@ -151,7 +151,7 @@ def play_game(protocol: Protocol, game: Game) -> tuple[float, int, float]:
     if game.player != "agent":
         start = time.perf_counter()
         score, played = baseline_episode(
-            game.variant, game.seed, frames, game.player, protocol.horizon
+            game.variant, game.seed, frames, game.player, protocol.horizon, protocol.aim
         )
         return score, played, time.perf_counter() - start
     episode = play_episode(
@@ -179,15 +179,15 @@ def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
 
 
 def baseline_episode(
-    variant: str, seed: int, max_frames: int, agent: str, horizon: int
+    variant: str, seed: int, max_frames: int, agent: str, horizon: int, aim: int = 0
 ) -> tuple[float, int]:
     """(score, frames) of one episode of the ``random`` policy or the ``oracle`` planner on
-    the true engine."""
+    the true engine (aiming up to ``aim`` steps, as the schema agent does)."""
     env = make(resolve(variant).short, max_episode_steps=max_frames)
     env.reset(seed=seed)
     engine = env.unwrapped.engine
     rng = np.random.default_rng(seed)
-    oracle = OracleAgent(horizon, seed) if agent == "oracle" else None
+    oracle = OracleAgent(horizon, aim) if agent == "oracle" else None
     score, frames, done = 0.0, 0, False
     while not done:
         action = oracle.act(engine) if oracle else int(rng.integers(3))
