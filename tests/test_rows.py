@@ -180,6 +180,26 @@ def test_collecting_in_parallel_gives_the_same_rows(monkeypatch):
     assert serial.transitions + serial.excluded_steps == 700
 
 
+def test_kept_streams_give_a_later_collection_of_them_its_rows(monkeypatch, tmp_path):
+    """A stream cache keeps the first streams of a collection; a shorter collection of the
+    same seed then reads them instead of playing them, with the rows it would have played."""
+    import schemalang.agent.collect as collect
+
+    monkeypatch.setattr(collect, "CHUNK_FRAMES", 200)
+    cache = collect.StreamCache(tmp_path / "streams", 2)
+    full = collect.collect_rows("mini", 700, 4, "explore", workers=2, cache=cache)
+    _same_dataset(full, collect.collect_rows("mini", 700, 4, "explore", workers=2))
+    assert len(list(cache.folder.glob("*.npz"))) == 2  # streams 0 and 1, not 2 or the last
+    fresh = [collect.collect_rows("mini", n, 4, "explore") for n in (200, 400)]
+
+    def not_played(*args, **kwargs):
+        raise AssertionError("a kept stream was played again")
+
+    monkeypatch.setattr(collect, "_collect_stream", not_played)
+    for n, rows in zip((200, 400), fresh, strict=True):
+        _same_dataset(collect.collect_rows("mini", n, 4, "explore", cache=cache), rows)
+
+
 def test_a_row_buffer_pickles_its_rows_only_and_grows_on():
     import pickle
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import multiprocessing
 import os
 import tempfile
@@ -146,6 +147,24 @@ CHUNK_FRAMES = 25_000  # frames per independent stream when collecting in parall
 _PROGRESS = None  # frames done by all chunks: a shared counter the forked workers inherit
 
 
+@dataclass(frozen=True)
+class StreamCache:
+    """A folder that keeps the rows of the first ``streams`` streams of each collection (of
+    CHUNK_FRAMES frames each), for a later collection that plays the same streams: the
+    evaluation's curve models (25k and 50k frames of Mini, seed 0) are the first one and two
+    streams of its 100k."""
+
+    folder: Path
+    streams: int
+
+    def path(self, job: tuple) -> Path | None:
+        """Where the stream of ``job`` (see :func:`collect_rows`) is kept; None: it is not."""
+        _, frames, _, _, _, _, stream, *_ = job
+        if stream >= self.streams or frames != CHUNK_FRAMES:
+            return None
+        return self.folder / f"{hashlib.sha256(repr(job).encode()).hexdigest()[:32]}.npz"
+
+
 def collect_rows(
     env_name: str,
     frames: int,
@@ -157,6 +176,7 @@ def collect_rows(
     workers: int = 0,
     mirror: bool = False,
     upside_down: bool = False,
+    cache: StreamCache | None = None,
 ) -> Dataset:
     """Deduplicated rows of ``frames`` transitions (see ``schemalang.solver.rows.RowStore``);
     with ``mirror``, of their left-right mirror images too (:mod:`schemalang.agent.mirror`),
@@ -166,14 +186,19 @@ def collect_rows(
 
     More than CHUNK_FRAMES frames are played as independent streams of CHUNK_FRAMES (the first
     is the stream a shorter run plays), ``workers`` processes at a time (0: one per core), and
-    their rows merged in order: the dataset does not depend on ``workers``.
+    their rows merged in order: the dataset does not depend on ``workers``. A stream that
+    ``cache`` keeps is read from it where an earlier collection left it, else kept there.
     """
     sizes = [min(CHUNK_FRAMES, frames - start) for start in range(0, frames, CHUNK_FRAMES)]
     jobs = [
         (env_name, n, seed, policy, deterministic, window, i, mirror, upside_down)
         for i, n in enumerate(sizes)
     ]
-    workers = min(workers or os.cpu_count() or 1, len(jobs))
+    kept = [cache.path(job) if cache else None for job in jobs]
+    if cache:
+        cache.folder.mkdir(parents=True, exist_ok=True)
+    found = [path is not None and path.exists() for path in kept]
+    workers = min(workers or os.cpu_count() or 1, found.count(False) or 1)
     passes = 2 if mirror else 1
     total = passes * frames
     if workers <= 1:
@@ -184,36 +209,51 @@ def collect_rows(
                 progress(done + n)
 
         parts = []
-        for job in jobs:
-            parts.append(_collect_stream(*job, progress=counted))
+        for job, path, there in zip(jobs, kept, found, strict=True):
+            if there:
+                parts.append(load_dataset(path))
+            else:
+                parts.append(_collect_stream(*job, progress=counted))
+                if path is not None:
+                    save_dataset(parts[-1], path, compress=False)
             done += passes * job[1]
         return parts[0] if len(parts) == 1 else merge_datasets(parts, n_parts=len(parts))
     global _PROGRESS
     context = multiprocessing.get_context("fork")
-    _PROGRESS = context.Value("q", 0)
+    cached_frames = sum(job[1] for job, there in zip(jobs, found, strict=True) if there)
+    _PROGRESS = context.Value("q", passes * cached_frames)
     # each part goes through a file: a returned dataset would be pickled whole, twice its size
-    with tempfile.TemporaryDirectory(prefix="schemalang-collect-") as folder:
+    with tempfile.TemporaryDirectory(
+        prefix="schemalang-collect-", dir=cache.folder if cache else None
+    ) as folder:
         paths = [Path(folder) / f"stream{i}.npz" for i in range(len(jobs))]
         try:
             with fork_pool(workers) as pool:
                 futures = [
-                    pool.submit(_collect_to_file, job, path)
-                    for job, path in zip(jobs, paths, strict=True)
+                    None if there else pool.submit(_collect_to_file, job, path)
+                    for job, path, there in zip(jobs, paths, found, strict=True)
                 ]
+                running = [f for f in futures if f is not None]
 
                 def finished_parts():
                     """The parts in order, each as soon as its stream is done: the merge runs
                     while the last streams are still played, on the core a worker left."""
-                    for future, path in zip(futures, paths, strict=True):
+                    for future, path, keep in zip(futures, paths, kept, strict=True):
+                        if future is None:
+                            yield load_dataset(keep)
+                            continue
                         while not future.done():
-                            wait(futures, timeout=1.0, return_when=FIRST_EXCEPTION)
-                            for failed in (f for f in futures if f.done() and f.exception()):
+                            wait(running, timeout=1.0, return_when=FIRST_EXCEPTION)
+                            for failed in (f for f in running if f.done() and f.exception()):
                                 failed.result()  # raises what a worker raised, at once
                             if progress:
                                 progress(min(int(_PROGRESS.value), total))
                         future.result()
                         part = load_dataset(path)
-                        path.unlink()
+                        if keep is None:
+                            path.unlink()
+                        else:  # the same folder: a rename
+                            os.replace(path, keep)
                         yield part
 
                 merged = merge_datasets(finished_parts(), n_parts=len(jobs))

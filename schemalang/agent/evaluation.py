@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import shutil
 import statistics
 import time
 from collections.abc import Callable
@@ -24,7 +25,7 @@ import numpy as np
 
 import schemalang
 from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
-from schemalang.agent.collect import vocabulary_of
+from schemalang.agent.collect import CHUNK_FRAMES, StreamCache, vocabulary_of
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
 from schemalang.agent.training import LearnJob, learned_by, run_learn
@@ -104,7 +105,14 @@ class Results:
 
 
 def _learn(
-    env: str, frames: int, seed: int, protocol: Protocol, path: Path, log, workers: int
+    env: str,
+    frames: int,
+    seed: int,
+    protocol: Protocol,
+    path: Path,
+    log,
+    workers: int,
+    streams: StreamCache | None = None,
 ) -> Path:
     job = LearnJob(env, frames, seed, protocol.policy, True, mirror=env in protocol.mirror)
     if path.exists():  # a finished model is kept: re-running resumes here
@@ -116,7 +124,7 @@ def _learn(
                 "remove it, or write to another folder"
             )
         return path
-    run_learn(job, path, resume=True, workers=workers, log=lambda *a: None)
+    run_learn(job, path, resume=True, workers=workers, log=lambda *a: None, streams=streams)
     log(f"learned {path.name}")
     return path
 
@@ -214,8 +222,21 @@ def run_protocol(
         protocol=asdict(protocol), trained=not models, negative_given=bool(negative_models)
     )
     seeds = range(protocol.train_seeds)
+    curve_frames = [max(1000, int(protocol.frames * f)) for f in protocol.curve_points]
+    # the curve's smaller models of seed 0 play the first streams of its full one: kept
+    shared = max((f for f in curve_frames if f < protocol.frames), default=0) // CHUNK_FRAMES
+    streams = StreamCache(out / "mini-seed0.streams", shared) if shared and not models else None
     mini = models or [
-        _learn("mini", protocol.frames, s, protocol, out / f"mini-seed{s}.schema", log, workers)
+        _learn(
+            "mini",
+            protocol.frames,
+            s,
+            protocol,
+            out / f"mini-seed{s}.schema",
+            log,
+            workers,
+            streams if s == 0 else None,
+        )
         for s in seeds
     ]
     results.seconds["train_mini"] = time.perf_counter() - started
@@ -238,16 +259,24 @@ def run_protocol(
     )
     curve = []
     if not models:
-        for fraction in protocol.curve_points:
-            frames = max(1000, int(protocol.frames * fraction))
+        for frames in curve_frames:
             path = (
                 mini[0]
                 if frames == protocol.frames
                 else _learn(
-                    "mini", frames, 0, protocol, out / f"mini-{frames}.schema", log, workers
+                    "mini",
+                    frames,
+                    0,
+                    protocol,
+                    out / f"mini-{frames}.schema",
+                    log,
+                    workers,
+                    streams,
                 )
             )
             curve.append((frames, path))
+    if streams is not None:
+        shutil.rmtree(streams.folder, ignore_errors=True)
     results.models = {"mini": [str(m) for m in mini], "random-negative": [str(m) for m in negative]}
     results.seconds["train"] = time.perf_counter() - started
 

@@ -22,6 +22,7 @@ from schemalang.agent.collect import (
     DERIVED,
     OUTSIDE,
     REWARDS,
+    StreamCache,
     collect_rows,
     vocabulary_of,
 )
@@ -70,10 +71,16 @@ def checkpoint_dir(output: Path) -> Path:
 
 
 def _cached_or_collected(
-    job: LearnJob, rows_path: Path, log, workers: int, saver: ThreadPoolExecutor
+    job: LearnJob,
+    rows_path: Path,
+    log,
+    workers: int,
+    saver: ThreadPoolExecutor,
+    streams: StreamCache | None = None,
 ) -> tuple[Dataset, Future | None]:
-    """The job's rows: from the checkpoint if a killed run left them, else collected now and
-    written to it by ``saver``, in the background (the future of that write)."""
+    """The job's rows: from the checkpoint if a killed run left them, else collected now (the
+    streams ``streams`` keeps read from there) and written to it by ``saver``, in the
+    background (the future of that write)."""
     if rows_path.exists():
         return load_dataset(rows_path), None
 
@@ -93,6 +100,7 @@ def _cached_or_collected(
         workers=workers,
         mirror=job.mirror,
         upside_down=job.upside_down,
+        cache=streams,
     )
     return dataset, saver.submit(save_dataset, dataset, rows_path)
 
@@ -117,12 +125,14 @@ def run_learn(
     log: Callable[[str, int, int | None], None] | None = None,
     dataset: Dataset | None = None,
     comment: str | None = None,
+    streams: StreamCache | None = None,
 ) -> dict:
     """Learn a model for ``job`` into ``output`` with ``workers`` processes (0: one per core);
     returns a report (rows, targets, schemas). The result does not depend on ``workers``.
 
     ``dataset`` gives rows collected elsewhere (training by planning) instead of collecting
-    them for ``job``; ``comment`` replaces the file's header line."""
+    them for ``job``; ``comment`` replaces the file's header line; ``streams`` keeps the
+    rows of streams for other jobs that play them (see :class:`StreamCache`)."""
     global _LEARNER
     ckpt = checkpoint_dir(output)
     meta_path, rows_path, done_path = ckpt / "job.json", ckpt / "rows.npz", ckpt / "targets.json"
@@ -140,7 +150,7 @@ def run_learn(
     # the interpreter lock), and finished before the workers fork: a fork copies no thread
     saver, saving = ThreadPoolExecutor(1), None
     if dataset is None:
-        dataset, saving = _cached_or_collected(job, rows_path, log, workers, saver)
+        dataset, saving = _cached_or_collected(job, rows_path, log, workers, saver, streams)
     finished: dict[str, dict] = json.loads(done_path.read_text()) if done_path.exists() else {}
     config = LearnConfig(budget=job.budget, min_support=job.min_support)
     derived = [d.attribute.key for d in DERIVED]
