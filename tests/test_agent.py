@@ -349,6 +349,31 @@ def test_eval_mirror_learns_the_named_environments_from_mirror_images_too(
     assert (f"deterministic engine, {names} frames mirrored too." in table) is bool(mirrored)
 
 
+def test_the_curves_models_read_seed_0s_kept_streams(tmp_path, monkeypatch):
+    """Seed 0's Mini collection keeps the streams the curve's smaller models play, they read
+    them from there, and the folder is gone once the curve is learned."""
+    from schemalang.agent import evaluation
+
+    streams_of = {}
+
+    def learned(job, path, streams=None, **_):
+        streams_of[(job.env, job.frames, job.seed)] = streams
+        if streams is not None:
+            streams.folder.mkdir(parents=True, exist_ok=True)
+        path.write_text(f"# {evaluation.learned_by(job)}; window w.\n" + EXAMPLE.read_text())
+
+    monkeypatch.setattr(evaluation, "run_learn", learned)
+    monkeypatch.setattr(evaluation, "CHUNK_FRAMES", 1000)  # the curve's 1000 frames: 1 stream
+    args = ["eval", "--frames", "2000", "--train-seeds", "2", "--max-frames", "10"]
+    assert main([*args, "--no-baselines", "-o", str(tmp_path), "--json"]) == 0
+    cache = streams_of[("mini", 2000, 0)]
+    assert cache is not None and cache.streams == 1 and cache.folder.parent == tmp_path
+    assert streams_of[("mini", 1000, 0)] is cache
+    assert streams_of[("mini", 2000, 1)] is None
+    assert all(s is None for (env, *_), s in streams_of.items() if env != "mini")
+    assert not cache.folder.exists()
+
+
 def test_eval_mirror_none_goes_alone_and_the_help_shows_the_protocols_default(capsys):
     from schemalang.agent.evaluation import Protocol
     from schemalang.cli.evaluate import MIRROR_DEFAULT
