@@ -19,9 +19,11 @@ from schemalang.agent.agent import PlanningAgent
 from schemalang.agent.collect import vocabulary_of
 from schemalang.agent.evaluation import Protocol, Results, markdown_table, run_protocol
 from schemalang.agent.media import write_line_plot
+from schemalang.agent.models import forget_models
 from schemalang.agent.observe import observe_env
 from schemalang.agent.oracle import OracleAgent, deterministic_copy, earliest_reward
 from schemalang.agent.play import play_episode
+from schemalang.agent.training import LearnJob, run_learn
 from schemalang.cli import main
 from schemalang.errors import EXIT_INPUT
 
@@ -409,14 +411,29 @@ def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchange
     model.write_text(EXAMPLE.read_text())
     loads, load = [], schemalang.load
     monkeypatch.setattr(schemalang, "load", lambda path: loads.append(path) or load(path))
-    evaluation._parsed.cache_clear()
+    forget_models()
     first = evaluation._network(model, "standard")
     second = evaluation._network(model, "juggling")
     assert len(loads) == 1 and first.program is second.program
     model.write_text(EXAMPLE.read_text().replace("schema ", "schema  ", 1))  # edited
     evaluation._network(model, "standard")
     assert len(loads) == 2
-    evaluation._parsed.cache_clear()
+    forget_models()
+
+
+def test_a_model_just_learned_reaches_the_games_unparsed(tmp_path, monkeypatch):
+    from schemalang.agent import evaluation
+
+    forget_models()
+    model = tmp_path / "mini.schema"
+    run_learn(LearnJob("mini", 700, 4, "track", True), model, workers=1)
+    monkeypatch.setattr(schemalang, "load", lambda path: pytest.fail(f"parsed {path}"))
+    network = evaluation._network(model, "standard")
+    monkeypatch.undo()
+    assert schemalang.dumps(network.program) == model.read_text(encoding="utf-8")
+    model.write_text(model.read_text(encoding="utf-8") + "\n")  # changed: read again
+    assert evaluation._network(model, "standard").program is not network.program
+    forget_models()
 
 
 def test_line_plot_is_a_png(tmp_path):

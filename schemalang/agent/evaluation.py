@@ -11,7 +11,6 @@ resumes where it stopped (and ``models`` skips training altogether).
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import shutil
@@ -26,6 +25,7 @@ import numpy as np
 import schemalang
 from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
 from schemalang.agent.collect import CHUNK_FRAMES, StreamCache, vocabulary_of
+from schemalang.agent.models import model_program
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
 from schemalang.agent.training import LearnJob, learned_by, run_learn
@@ -130,17 +130,7 @@ def _learn(
 
 
 def _network(model: Path, variant: str):
-    stat = model.stat()
-    program = _parsed(model.resolve(), stat.st_mtime_ns, stat.st_size)
-    return schemalang.compile_program(program, vocabulary_of(variant))
-
-
-@functools.lru_cache(maxsize=16)
-def _parsed(model: Path, mtime_ns: int, size: int) -> schemalang.Program:
-    """The parsed model file, kept per process while the file is unchanged: the protocol plays
-    some 100 games with 12 models, and parsing a learned model (1-1.6 MB) takes 4 s where
-    compiling it takes 0.13; a process parses each model once (~26 MB each)."""
-    return schemalang.load(model)
+    return schemalang.compile_program(model_program(model), vocabulary_of(variant))
 
 
 @dataclass(frozen=True)

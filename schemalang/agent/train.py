@@ -22,6 +22,7 @@ import numpy as np
 import schemalang
 from schemalang.agent.agent import PlanningAgent
 from schemalang.agent.collect import add_transitions, new_row_store, transitions, vocabulary_of
+from schemalang.agent.models import model_program
 from schemalang.agent.training import LearnJob, run_learn
 from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_bytes, atomic_write_text
@@ -116,7 +117,7 @@ def _collect_round(job: TrainJob, r: int, frames: int, store: RowStore, model: P
         add_transitions(store, transitions(job.env, frames, seed, job.bootstrap, job.deterministic))
         return []
     vocabulary = vocabulary_of(job.env)
-    network = schemalang.compile_program(schemalang.load(model), vocabulary)
+    network = schemalang.compile_program(model_program(model), vocabulary)
     agent = PlanningAgent(network, horizon=job.horizon, epsilon=job.epsilon, seed=seed)
     scores, current = [], [0.0]
 

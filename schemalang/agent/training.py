@@ -27,6 +27,7 @@ from schemalang.agent.collect import (
     vocabulary_of,
 )
 from schemalang.agent.dataset_file import load_dataset, save_dataset
+from schemalang.agent.models import remember_model
 from schemalang.errors import InputError
 from schemalang.fileio import atomic_write_text
 from schemalang.memory import release_freed_memory
@@ -208,6 +209,7 @@ def run_learn(
         header + tuple(schemas), header=(f" {comment}" if comment else default_comment,)
     )
     atomic_write_text(output, dumps(program))
+    remember_model(output, program)  # the games that follow need not parse it
     shutil.rmtree(ckpt, ignore_errors=True)
     reports = [r for name in names for r in finished[name]["reports"]]
     return {
