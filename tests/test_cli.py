@@ -50,3 +50,9 @@ def test_unreadable_file_is_an_input_error(tmp_path):
     result = run_cli("conformance", str(tmp_path / "missing.jsonl"))
     assert result.returncode == 3
     assert "Traceback" not in result.stderr
+
+
+def test_a_missing_file_is_named_first_as_in_every_input_error(tmp_path, capsys):
+    missing = tmp_path / "missing.schema"
+    assert main(["play", str(missing), "standard"]) == 3
+    assert capsys.readouterr().err == f"schemalang: error: {missing}: No such file or directory\n"

@@ -79,8 +79,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         # A file the user named cannot be read or written: their input, not our bug.
         if args.debug:
             traceback.print_exc()
-        print(f"schemalang: error: {error}", file=sys.stderr)
+        print(f"schemalang: error: {_file_error(error)}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("schemalang: interrupted", file=sys.stderr)
         return 130
+
+
+def _file_error(error: OSError) -> str:
+    """``PATH: reason``, the path first as in every other input error (not ``[Errno 2] ...``)."""
+    if error.filename is None or not error.strerror:
+        return str(error)
+    return f"{error.filename}: {error.strerror}"
