@@ -591,3 +591,31 @@ def count_cell_types(part, rows, hist):
         r = i if rows is None else rows[i]
         for k in range(part.shape[1]):
             hist[k, part[r, k]] += 1
+
+
+@njit(cache=True, nogil=True)
+def mirrored_state(flat, shape, renamed, vertical):
+    """``np.flip(state[renamed_from], axis)`` of the flat (attributes, rows, cols) ``state``,
+    where ``renamed[a]`` is the attribute that ``a`` becomes and the columns (``vertical``:
+    the rows) are reversed: a new flat array. An entity state is about 1% true, so only its
+    true entries are moved, found eight at a time (a strided copy of the whole array took 20
+    times as long: a fifth of collecting a mirrored stream)."""
+    height, width = shape[1], shape[2]
+    cells = height * width
+    out = np.zeros(flat.size, dtype=np.bool_)
+    whole = flat.size - flat.size % 8
+    words = flat[:whole].view(np.uint64)
+    for w in range(words.size + 1):
+        if w < words.size and not words[w]:
+            continue
+        stop = flat.size if w == words.size else 8 * w + 8
+        for e in range(8 * w, stop):
+            if flat[e]:
+                a, cell = e // cells, e % cells
+                row, col = cell // width, cell % width
+                if vertical:
+                    row = height - 1 - row
+                else:
+                    col = width - 1 - col
+                out[renamed[a] * cells + row * width + col] = True
+    return out

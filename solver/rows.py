@@ -196,6 +196,28 @@ def count_keys(keys: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.nda
     return distinct, summed.astype(np.int64)
 
 
+def counted_in(
+    keys: np.ndarray, counts: np.ndarray, more: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct ``keys`` (ascending) and their ``counts`` with each entry of ``more``
+    counted once more, as ``count_keys`` of all of them would give: only ``more`` is sorted,
+    then merged in (re-sorting the millions of keys a stream holds at every merge was a tenth
+    of collecting it)."""
+    ordered = np.sort(more)
+    if not ordered.size:
+        return keys, counts
+    starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])
+    fresh = ordered[starts]
+    fresh_counts = np.diff(np.append(starts, ordered.size)).astype(np.int64)
+    at = np.searchsorted(keys, fresh)
+    known = at < keys.size
+    known[known] = keys[at[known]] == fresh[known]
+    counts = counts.copy()
+    counts[at[known]] += fresh_counts[known]
+    new = ~known
+    return np.insert(keys, at[new], fresh[new]), np.insert(counts, at[new], fresh_counts[new])
+
+
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
     return window.offsets()
 
@@ -319,10 +341,8 @@ class RowStore:
         """Fold the recent outcomes into the (key, count) table: memory stays ~ distinct pairs."""
         if not self._recent:
             return
-        keys = np.concatenate([self._keys, *self._recent])
-        counts = np.concatenate([self._counts, np.ones(len(keys) - len(self._keys), np.int64)])
-        self._recent = []
-        self._keys, self._counts = count_keys(keys, counts)
+        recent, self._recent = np.concatenate(self._recent), []
+        self._keys, self._counts = counted_in(self._keys, self._counts, recent)
 
     def _near(self, flat_cells: np.ndarray, grid: np.ndarray, extra: np.ndarray) -> np.ndarray:
         """The cells whose window (narrow, or wide for object parts) holds one of

@@ -1,4 +1,5 @@
 import dataclasses
+import itertools
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from schemalang.agent.collect import (
     TOP_WALL_REACH,
     collect_rows,
     mirrored_transition,
+    mirrored_transitions,
     near_top_wall,
     transitions,
     vocabulary_of,
@@ -90,6 +92,38 @@ def test_mirroring_twice_gives_the_state_back_and_swaps_left_and_right():
     assert [ACTIONS[mirror.action(a)] for a in range(3)] == ["noop", "right", "left"]
     cells = np.array([5, 94 * 2 + 10])
     assert list(mirror.cells(cells, 117, 94)) == [88, 94 * 2 + 83]
+
+
+@pytest.mark.parametrize("vertical", [False, True])
+@pytest.mark.parametrize("density", [0.0, 0.01, 0.5, 1.0])
+@pytest.mark.parametrize("shape", [(9, 13), (1, 1), (4, 3)])
+def test_a_mirror_image_renames_and_flips_every_entry(vertical, density, shape):
+    # the definition the compiled kernel must meet, on states sparse and dense, of sizes that
+    # are and are not a multiple of the eight entries it reads at a time
+    _, names = _standard_state()
+    mirror = Mirror(names, ACTIONS, vertical=vertical)
+    state = np.random.default_rng(3).random((len(names), *shape)) < density
+    expected = np.flip(state[mirror.attributes], axis=1 if vertical else 2)
+    image = mirror.state(state)
+    assert image.flags.c_contiguous and image.dtype == bool
+    assert np.array_equal(image, expected)
+
+
+def test_a_mirrored_stream_mirrors_each_frame_once_and_each_step_as_alone():
+    stream = list(transitions("mini", 300, 0, "explore", deterministic=True))
+    mirror = Mirror(vocabulary_of("mini"), ACTIONS)
+    images = list(mirrored_transitions(iter(stream), mirror))
+    assert len(images) == len(stream)
+    for step, image in zip(stream, images, strict=True):
+        if step is None:
+            assert image is None
+            continue
+        alone = mirrored_transition(step, mirror)
+        assert np.array_equal(image.state, alone.state)
+        assert np.array_equal(image.next_state, alone.next_state)
+        assert image.action == alone.action and image.reward == alone.reward
+    steps = [image for image in images if image is not None]
+    assert sum(a.next_state is b.state for a, b in itertools.pairwise(steps)) > 250
 
 
 def test_a_mirrored_transition_mirrors_its_masked_cells():

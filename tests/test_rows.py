@@ -1,6 +1,13 @@
 import numpy as np
 from schemalang.solver.merge import merge_datasets
-from schemalang.solver.rows import OUTSIDE_TYPE, UNSEEN_TYPE, RowStore, Window
+from schemalang.solver.rows import (
+    OUTSIDE_TYPE,
+    UNSEEN_TYPE,
+    RowStore,
+    Window,
+    count_keys,
+    counted_in,
+)
 
 from schemalang.agent.collect import add_transitions, new_row_store, transitions, vocabulary_of
 
@@ -72,6 +79,20 @@ def test_identical_rows_merge_and_count_their_outcomes():
     centre_has_a = data.current(A)
     assert contradictory == 0 and clear.all()
     assert label.sum() == 1 and not label[centre_has_a].any()  # a moved away from its cell
+
+
+def test_counting_keys_in_batches_gives_the_counts_of_all_of_them_at_once():
+    rng = np.random.default_rng(1)
+    keys, counts = np.zeros(0, np.int64), np.zeros(0, np.int64)
+    seen = []
+    for batch in range(60):  # batches that repeat keys, within and across, and fresh ones
+        more = rng.integers(0, 400 if batch % 3 else 10**12, size=int(rng.integers(0, 200)))
+        seen.append(more)
+        keys, counts = counted_in(keys, counts, more)
+        everything = np.concatenate(seen)
+        expected = count_keys(everything, np.ones(everything.size, np.int64))
+        assert np.array_equal(keys, expected[0]) and np.array_equal(counts, expected[1])
+        assert keys.dtype == np.int64 and counts.dtype == np.int64
 
 
 def test_contradictions_take_the_majority_and_ties_are_dropped():

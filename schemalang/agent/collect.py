@@ -302,7 +302,7 @@ def _collect_stream(
         mirrored = new_row_store(vocabulary, window)
         flip = Mirror(vocabulary, ACTIONS)
         again = transitions(env_name, frames, seed, policy, deterministic, stream=stream)
-        images = (None if t is None else mirrored_transition(t, flip) for t in again)
+        images = mirrored_transitions(again, flip)
         add_transitions(
             mirrored, turning(images), progress and (lambda done: progress(frames + done))
         )
@@ -339,12 +339,28 @@ def _turning_near_top_wall(steps, store: RowStore, upturn: Mirror, ball: int):
         yield item
 
 
-def mirrored_transition(transition: Transition, mirror: Mirror) -> Transition:
-    """``transition`` as it plays in the mirrored game."""
+def mirrored_transitions(stream, mirror: Mirror):
+    """:func:`mirrored_transition` of each item of a :func:`transitions` stream (``None``
+    kept): a state that is the step before's next state is mirrored once, not twice."""
+    source = image = None
+    for item in stream:
+        if item is None:
+            yield None
+            continue
+        mirrored = mirrored_transition(item, mirror, image if item.state is source else None)
+        source, image = item.next_state, mirrored.next_state
+        yield mirrored
+
+
+def mirrored_transition(
+    transition: Transition, mirror: Mirror, state_image: np.ndarray | None = None
+) -> Transition:
+    """``transition`` as it plays in the mirrored game (``state_image``: its state's mirror
+    image, if known)."""
     _, height, width = transition.state.shape
     masked = transition.masked
     return Transition(
-        mirror.state(transition.state),
+        mirror.state(transition.state) if state_image is None else state_image,
         mirror.action(transition.action),
         mirror.state(transition.next_state),
         transition.reward,

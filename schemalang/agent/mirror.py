@@ -27,6 +27,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from schemalang.kernels import mirrored_state
+
 _INDEXED = re.compile(r"(\w+)\[(-?\d+),\s*(-?\d+)\]")
 MOTION = "moving"  # the family whose indices are a velocity, not a part's column and row
 SWAPPED_ACTIONS = {"left": "right", "right": "left"}
@@ -50,6 +52,8 @@ class Mirror:
                 family, along = found.group(1), int(found.group(2 + self._flipped_index))
                 extents[family] = max(extents.get(family, 0), along + 1)
         self.attributes = np.array([index[self._mirrored_name(n, extents)] for n in names])
+        # what each attribute becomes: attribute a of the image is attribute attributes[a]
+        self._renamed = np.argsort(self.attributes)
         swapped = {} if vertical else SWAPPED_ACTIONS
         self.actions = [actions.index(swapped.get(a, a)) for a in actions]
 
@@ -67,8 +71,9 @@ class Mirror:
 
     def state(self, state: np.ndarray) -> np.ndarray:
         """``state[attribute, row, col]`` mirrored (a new array)."""
-        renamed = state[self.attributes]
-        return np.ascontiguousarray(np.flip(renamed, axis=1 + self.axis))
+        flat = np.ascontiguousarray(state, dtype=bool).reshape(-1)
+        shape = np.array(state.shape, dtype=np.int64)
+        return mirrored_state(flat, shape, self._renamed, self.vertical).reshape(state.shape)
 
     def action(self, action: int) -> int:
         return self.actions[action]
