@@ -595,9 +595,9 @@ def count_cell_types(part, rows, hist):
 
 @njit(cache=True, nogil=True)
 def mirrored_state(flat, shape, renamed, vertical):
-    """``np.flip(state[renamed_from], axis)`` of the flat (attributes, rows, cols) ``state``,
-    where ``renamed[a]`` is the attribute that ``a`` becomes and the columns (``vertical``:
-    the rows) are reversed: a new flat array. An entity state is about 1% true, so only its
+    """The mirror image of the flat (attributes, rows, cols) ``state``: attribute ``a``
+    becomes ``renamed[a]`` and the columns (``vertical``: the rows) are reversed; a new flat
+    array. An entity state is about 1% true, so only its
     true entries are moved, found eight at a time (a strided copy of the whole array took 20
     times as long: a fifth of collecting a mirrored stream)."""
     height, width = shape[1], shape[2]

@@ -212,10 +212,13 @@ def counted_in(
     at = np.searchsorted(keys, fresh)
     known = at < keys.size
     known[known] = keys[at[known]] == fresh[known]
-    counts = counts.copy()
-    counts[at[known]] += fresh_counts[known]
     new = ~known
-    return np.insert(keys, at[new], fresh[new]), np.insert(counts, at[new], fresh_counts[new])
+    merged_keys = np.insert(keys, at[new], fresh[new])
+    merged_counts = np.insert(counts, at[new], fresh_counts[new])
+    # a known key moved up by the new ones inserted before it, the smaller ones
+    moved = np.cumsum(new)[known]
+    merged_counts[at[known] + moved] += fresh_counts[known]
+    return merged_keys, merged_counts
 
 
 def window_offsets(window: Window) -> tuple[np.ndarray, np.ndarray]:
