@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import time
 
+from schemalang.envs.policies import POLICIES
+
 from schemalang.agent.collect import collect_rows
 
 
@@ -25,7 +27,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=5000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--policy", default="track")
+    parser.add_argument("--policy", default="track", choices=list(POLICIES))
     parser.add_argument("--deterministic", action="store_true")
     parser.add_argument("--mirror", action="store_true", help="the frames' mirror images too")
     parser.add_argument("--workers", type=int, default=1, help="0: one per core")
