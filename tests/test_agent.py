@@ -1,6 +1,7 @@
 """The planner on the real game, the agent, play, the oracle and the evaluation protocol."""
 
 import json
+import re
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -313,7 +314,13 @@ def test_eval_cli_plays_with_the_decision_budget_it_is_given(tmp_path, capsys):
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["protocol"]["decision_budget"] == 0.25
     assert "0.25 nominal second(s) of work per decision" in (tmp_path / "results.md").read_text()
-    capsys.readouterr()
+    # progress: each seed set's scores as its games end, with the games done and the time
+    progress = capsys.readouterr().err.splitlines()
+    assert len(progress) == 4  # the quick preset's four variants, one game each (no curve)
+    line = r"eval: agent standard 0: \[-?\d+\.0\] \(1 of 4 games\) \[\d+s\]"
+    assert re.fullmatch(line, progress[0])
+    assert progress[-1].startswith("eval: agent half-negative 0: [")
+    assert progress[-1].endswith("s]") and "(4 of 4 games)" in progress[-1]
     with pytest.raises(SystemExit) as refused:
         main([*args, "--decision-budget", "0"])
     assert refused.value.code == 2 and "expected a number > 0" in capsys.readouterr().err
@@ -394,12 +401,19 @@ def test_eval_refuses_a_kept_model_learned_another_way(tmp_path, monkeypatch, ca
     monkeypatch.setattr(evaluation, "run_learn", learned)
     args = ["eval", "--frames", "2000", "--max-frames", "10", "--no-baselines", "-o", str(tmp_path)]
     assert main([*args, "--json"]) == 0
-    capsys.readouterr()
+    learned_lines = [line for line in capsys.readouterr().err.splitlines() if "models)" in line]
+    # Mini, its half-budget curve point and RandomNegative, counted as they are learned
+    assert [line.split(" [")[0] for line in learned_lines] == [
+        "eval: learned mini-seed0.schema (1 of 3 models)",
+        "eval: learned random-negative-seed0.schema (2 of 3 models)",
+        "eval: learned mini-1000.schema (3 of 3 models)",
+    ]
     assert main([*args, "--mirror", "none"]) == EXIT_INPUT  # the kept Mini models are mirrored
     err = capsys.readouterr().err
     assert "mini-seed0.schema: a model kept from another run" in err
     assert "Traceback" not in err
     assert main([*args, "--json"]) == 0  # the same settings reuse them
+    assert "eval: kept mini-seed0.schema, learned before (1 of 3 models)" in capsys.readouterr().err
 
 
 def test_the_protocol_parses_a_model_once_per_process_while_the_file_is_unchanged(

@@ -11,6 +11,7 @@ resumes where it stopped (and ``models`` skips training altogether).
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shutil
@@ -123,10 +124,17 @@ def _learn(
                 f"{path}: a model kept from another run ({first[2:].split(';')[0].strip()!r}); "
                 "remove it, or write to another folder"
             )
+        log(f"kept {path.name}, learned before")
         return path
     run_learn(job, path, resume=True, workers=workers, log=lambda *a: None, streams=streams)
     log(f"learned {path.name}")
     return path
+
+
+def _counting(log: Callable[[str], None], total: int, what: str) -> Callable[[str], None]:
+    """``log`` with "(k of ``total`` ``what``)" after its k-th message."""
+    done = itertools.count(1)
+    return lambda message: log(f"{message} ({next(done)} of {total} {what})")
 
 
 def _network(model: Path, variant: str):
@@ -213,6 +221,10 @@ def run_protocol(
     )
     seeds = range(protocol.train_seeds)
     curve_frames = [max(1000, int(protocol.frames * f)) for f in protocol.curve_points]
+    wants_negative = NEGATIVE in protocol.variants
+    to_learn = 0 if models else len(seeds) + sum(f != protocol.frames for f in curve_frames)
+    to_learn += len(seeds) if wants_negative and not negative_models else 0
+    learn_log = _counting(log, to_learn, "models")
     # the curve's smaller models of seed 0 play the first streams of its full one: kept
     shared = max((f for f in curve_frames if f < protocol.frames), default=0) // CHUNK_FRAMES
     streams = StreamCache(out / "mini-seed0.streams", shared) if shared and not models else None
@@ -223,14 +235,13 @@ def run_protocol(
             s,
             protocol,
             out / f"mini-seed{s}.schema",
-            log,
+            learn_log,
             workers,
             streams if s == 0 else None,
         )
         for s in seeds
     ]
     results.seconds["train_mini"] = time.perf_counter() - started
-    wants_negative = NEGATIVE in protocol.variants
     negative = negative_models or (
         [
             _learn(
@@ -239,7 +250,7 @@ def run_protocol(
                 s,
                 protocol,
                 out / f"random-negative-seed{s}.schema",
-                log,
+                learn_log,
                 workers,
             )
             for s in seeds
@@ -259,7 +270,7 @@ def run_protocol(
                     0,
                     protocol,
                     out / f"mini-{frames}.schema",
-                    log,
+                    learn_log,
                     workers,
                     streams,
                 )
@@ -288,10 +299,11 @@ def run_protocol(
             games.append((("curve", frames), Game("agent", "mini", k, path)))
     played: dict[tuple, list[tuple[float, int, float]]] = {}
     stream = play_games(protocol, [game for _, game in games], workers)
-    for (key, _), outcome in zip(games, stream, strict=True):
+    for done, ((key, _), outcome) in enumerate(zip(games, stream, strict=True), start=1):
         played.setdefault(key, []).append(outcome)
         if len(played[key]) == protocol.episodes:
-            log(f"{' '.join(map(str, key))}: {[score for score, _, _ in played[key]]}")
+            scores = [score for score, _, _ in played[key]]
+            log(f"{' '.join(map(str, key))}: {scores} ({done} of {len(games)} games)")
     for key, outcomes in played.items():
         scores = [score for score, _, _ in outcomes]
         if key[0] == "agent":

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 from schemalang.cli.common import (
@@ -112,12 +113,18 @@ def run(args: argparse.Namespace) -> int:
             from schemalang.errors import InputError
 
             raise InputError(f"{path}: no such model file")
+    start = time.monotonic()
+
+    def log(message: str) -> None:
+        elapsed = time.monotonic() - start
+        print(f"eval: {message} [{elapsed:.0f}s]", file=sys.stderr, flush=True)
+
     results = run_protocol(
         protocol,
         args.output,
         models=args.models,
         negative_models=args.negative_models,
-        log=lambda message: print(f"eval: {message}", file=sys.stderr, flush=True),
+        log=log,
         workers=args.workers,
     )
     if args.json:
