@@ -3,7 +3,7 @@
 import json
 import re
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -282,6 +282,62 @@ def test_evaluation_protocol_with_given_models_writes_the_tables(tmp_path):
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["scores"]["standard"] == results.scores["standard"]
     assert set(saved["baselines"]["standard"]) == {"random", "oracle"}
+
+
+def test_an_interrupted_evaluation_plays_only_the_games_it_had_not_finished(tmp_path, monkeypatch):
+    from schemalang.agent import evaluation
+
+    model = tmp_path / "model.schema"
+    model.write_text(EXAMPLE.read_text())
+    protocol = Protocol(
+        train_seeds=1, episodes=2, max_frames=20, variants=("standard",), horizon=20
+    )  # 2 agent games, 2 random, 2 oracle
+    whole = run_protocol(protocol, tmp_path / "whole", models=[model], workers=1)
+    play, played = evaluation.play_game, []
+
+    def counted(protocol, game):
+        played.append(game)
+        return play(protocol, game)
+
+    def cut_after_three(protocol, game):
+        if len(played) == 3:
+            raise KeyboardInterrupt
+        return counted(protocol, game)
+
+    out, log = tmp_path / "cut", []
+    monkeypatch.setattr(evaluation, "play_game", cut_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        run_protocol(protocol, out, models=[model], workers=1)
+    assert len((out / "games.jsonl").read_text().splitlines()) == 3
+    monkeypatch.setattr(evaluation, "play_game", counted)
+    played.clear()
+    resumed = run_protocol(protocol, out, models=[model], workers=1, log=log.append)
+    assert len(played) == 3 and log[0] == "kept 3 of 6 games, played before"
+    assert (resumed.scores, resumed.baselines) == (whole.scores, whole.baselines)
+    played.clear()
+    again = run_protocol(protocol, out, models=[model], workers=1)
+    assert not played and again.scores == whole.scores
+    model.write_text(EXAMPLE.read_text() + "\n")  # another file: its games are played again
+    run_protocol(protocol, out, models=[model], workers=1)
+    assert [game.player for game in played] == ["agent", "agent"]
+    played.clear()
+    run_protocol(replace(protocol, horizon=10), out, models=[model], workers=1)
+    assert len(played) == 6  # other settings: every game again, the random policy's too
+
+
+def test_a_journal_line_cut_short_is_skipped_and_the_next_one_starts_afresh(tmp_path):
+    from schemalang.agent.game_journal import GameJournal, game_key
+
+    journal = GameJournal(tmp_path / "games.jsonl")
+    first, second = {"seed": 1, "player": "agent"}, {"seed": 2, "player": "agent"}
+    journal.record(first, (3.0, 20, 0.5))
+    with journal.path.open("a") as file:
+        file.write('{"game": {"seed": 9}, "sco')  # a crash in mid-line
+    journal.record(second, (-1.0, 20, 0.25))
+    assert journal.finished() == {
+        game_key(first): (3.0, 20, 0.5),
+        game_key({"player": "agent", "seed": 2}): (-1.0, 20, 0.25),
+    }
 
 
 @pytest.mark.parametrize(

@@ -5,8 +5,9 @@ RandomTarget and Juggling (2500-frame episodes), and a model learned from Random
 HalfNegative (1000-frame episodes), all on the stochastic default engine, with no further
 learning. Baselines measured in the same run: the random policy, and the oracle planner on the
 true engine with the agent's horizon. Scores are per-episode means; a column's figure is the mean
-± std over training seeds. Every model is a file in the output folder, so an interrupted run
-resumes where it stopped (and ``models`` skips training altogether).
+± std over training seeds. Every model is a file in the output folder, and every finished game a
+line of its ``games.jsonl``, so an interrupted run resumes where it stopped (and ``models`` skips
+training altogether).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 import schemalang
 from schemalang.agent.agent import AIM, DECISION_BUDGET, VANISHING
 from schemalang.agent.collect import CHUNK_FRAMES, StreamCache, vocabulary_of
+from schemalang.agent.game_journal import GameJournal, file_digest, game_key
 from schemalang.agent.models import model_program
 from schemalang.agent.oracle import OracleAgent
 from schemalang.agent.play import play_episode
@@ -37,6 +39,7 @@ from schemalang.workers import fork_pool
 
 ZERO_SHOT = ("standard", "offset-paddle", "middle-wall", "random-target", "juggling")
 NEGATIVE = "half-negative"
+JOURNAL = "games.jsonl"  # the finished games, in the output folder
 LEARNED_NAMES = {"mini": "Mini", "random-negative": "RandomNegative"}  # what the protocol learns
 # Kansky et al. 2017, Table 1 (Schema Networks, zero-shot mean score per episode)
 PAPER = {
@@ -184,6 +187,22 @@ def play_games(protocol: Protocol, games: list[Game], workers: int = 0):
         yield from pool.map(play_game, [protocol] * len(games), games)
 
 
+def _described(protocol: Protocol, game: Game, digests: dict[Path, str]) -> dict:
+    """Everything ``game``'s outcome depends on, as the journal keys it."""
+    return {
+        "version": schemalang.__version__,
+        "player": game.player,
+        "variant": game.variant,
+        "seed": game.seed,
+        "model": digests[game.model] if game.model else None,
+        "frames": protocol.episode_frames(game.variant),
+        "horizon": protocol.horizon,
+        "decision_budget": protocol.decision_budget,
+        "aim": protocol.aim,
+        "vanishing": list(protocol.vanishing),
+    }
+
+
 def baseline_episode(
     variant: str, seed: int, max_frames: int, agent: str, horizon: int, aim: int = 0
 ) -> tuple[float, int]:
@@ -297,13 +316,29 @@ def run_protocol(
     for frames, path in curve:
         for k in range(protocol.episodes):
             games.append((("curve", frames), Game("agent", "mini", k, path)))
+    journal = GameJournal(out / JOURNAL)
+    digests = {path: file_digest(path) for path in {game.model for _, game in games} if path}
+    described = [_described(protocol, game, digests) for _, game in games]
+    finished = journal.finished()
+    fresh = [
+        game for (_, game), d in zip(games, described, strict=True) if game_key(d) not in finished
+    ]
+    if len(fresh) < len(games):
+        log(f"kept {len(games) - len(fresh)} of {len(games)} games, played before")
     played: dict[tuple, list[tuple[float, int, float]]] = {}
-    stream = play_games(protocol, [game for _, game in games], workers)
-    for done, ((key, _), outcome) in enumerate(zip(games, stream, strict=True), start=1):
-        played.setdefault(key, []).append(outcome)
-        if len(played[key]) == protocol.episodes:
-            scores = [score for score, _, _ in played[key]]
-            log(f"{' '.join(map(str, key))}: {scores} ({done} of {len(games)} games)")
+    stream = play_games(protocol, fresh, workers)
+    try:
+        for done, ((key, _), game) in enumerate(zip(games, described, strict=True), start=1):
+            outcome = finished.get(game_key(game))
+            if outcome is None:
+                outcome = next(stream)
+                journal.record(game, outcome)
+            played.setdefault(key, []).append(outcome)
+            if len(played[key]) == protocol.episodes:
+                scores = [score for score, _, _ in played[key]]
+                log(f"{' '.join(map(str, key))}: {scores} ({done} of {len(games)} games)")
+    finally:
+        stream.close()  # every fresh game was taken: this ends the processes
     for key, outcomes in played.items():
         scores = [score for score, _, _ in outcomes]
         if key[0] == "agent":

@@ -30,8 +30,8 @@ def register(subparsers) -> None:
         "OffsetPaddle, MiddleWall, RandomTarget, Juggling zero-shot; learn RandomNegative, play "
         "HalfNegative; random and oracle baselines. Without --full a quick preset runs (1 seed, "
         "8k frames of Mini, 5k of RandomNegative, 400-frame episodes, four variants). "
-        "Writes results.md, results.json and curve.png into -o DIR; models are kept there, "
-        "so a re-run resumes.",
+        "Writes results.md, results.json and curve.png into -o DIR; the models and the "
+        "finished games (games.jsonl) are kept there, so a re-run resumes.",
     )
     parser.add_argument("--full", action="store_true", help="the whole protocol (long)")
     parser.add_argument("--train-seeds", type=positive_int, help="(full: 5)")
