@@ -319,17 +319,16 @@ def run_protocol(
     journal = GameJournal(out / JOURNAL)
     digests = {path: file_digest(path) for path in {game.model for _, game in games} if path}
     described = [_described(protocol, game, digests) for _, game in games]
+    keys = [game_key(d) for d in described]
     finished = journal.finished()
-    fresh = [
-        game for (_, game), d in zip(games, described, strict=True) if game_key(d) not in finished
-    ]
+    fresh = [game for (_, game), k in zip(games, keys, strict=True) if k not in finished]
     if len(fresh) < len(games):
         log(f"kept {len(games) - len(fresh)} of {len(games)} games, played before")
     played: dict[tuple, list[tuple[float, int, float]]] = {}
     stream = play_games(protocol, fresh, workers)
     try:
-        for done, ((key, _), game) in enumerate(zip(games, described, strict=True), start=1):
-            outcome = finished.get(game_key(game))
+        for done, ((key, _), game, k) in enumerate(zip(games, described, keys, strict=True), 1):
+            outcome = finished.get(k)
             if outcome is None:
                 outcome = next(stream)
                 journal.record(game, outcome)

@@ -38,10 +38,7 @@ class GameJournal:
         """The outcome of every game the file holds in full, by :func:`game_key`."""
         if not self.path.exists():
             return {}
-        outcomes = {}
-        for game, outcome in self._entries():
-            outcomes[game_key(game)] = outcome
-        return outcomes
+        return {game_key(game): outcome for game, outcome in self._entries()}
 
     def _entries(self) -> Iterator[tuple[dict, Outcome]]:
         with self.path.open(encoding="utf-8") as lines:
