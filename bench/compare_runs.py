@@ -30,13 +30,20 @@ def games_of(folder: Path, player: str) -> dict[tuple[str, int], Outcome]:
     """(variant, seed) -> outcome of ``player``'s games in ``folder``'s journal."""
     journal = folder / "games.jsonl"
     if not journal.is_file():
-        raise SystemExit(f"compare_runs: {journal}: no such file")
+        why = "not a file" if journal.exists() else "no such file (not an eval -o folder?)"
+        fail(f"{journal}: {why}")
     games = {}
     for key, outcome in GameJournal(journal).finished().items():
         game = json.loads(key)
-        if game.get("player") == player:
-            games[(game["variant"], int(game["seed"]))] = outcome
+        if game.get("player") == player and isinstance(game.get("seed"), int):
+            games[(str(game.get("variant")), game["seed"])] = outcome
     return games
+
+
+def fail(message: str) -> None:
+    """A user's mistake: the message on stderr and exit status 3, as the CLI does."""
+    print(f"compare_runs: {message}", file=sys.stderr)
+    raise SystemExit(3)
 
 
 def sum_difference_error(a: list[float], b: list[float]) -> float:
@@ -87,7 +94,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     rows = compare(games_of(args.base, args.player), games_of(args.other, args.player))
     if not rows:
-        sys.exit("compare_runs: the two runs share no game")
+        fail("the two runs share no game")
     print("| variant | games | changed | sum, base | sum, other | ± (s.e.) | frames/s | time |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
