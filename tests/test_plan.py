@@ -317,6 +317,52 @@ def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind
         assert np.array_equal(states[1], network.predict(state, "left")[0])
 
 
+@st.composite
+def wide_problems(draw):
+    """A random program with literals up to 9 cells apart and a sparse state on a screen of
+    several blocks (``kernels.block_counts``: 8 x 8 cells), where the tiny screens of
+    :func:`problems` fit in one."""
+    offsets = st.integers(-9, 9)
+    lines = []
+    for k in range(draw(st.integers(1, 6))):
+        body = {
+            (draw(st.sampled_from(KEYS)), draw(offsets), draw(offsets))
+            for _ in range(draw(st.integers(1, 3)))
+        }
+        text = " & ".join(f"{n}@({dx},{dy})" for n, dx, dy in sorted(body))
+        head = draw(st.sampled_from(["a", "b", "not a", "not b", "reward r"]))
+        lines.append(f"schema s{k}: {text} -> {head}")
+    program = parse(DECLS + draw(st.sampled_from(["", "outside wall\n"])) + "\n".join(lines))
+    height, width = draw(st.integers(9, 20)), draw(st.integers(9, 20))
+    return program, sparse_state(draw, (3, height, width))
+
+
+def sparse_state(draw, shape: tuple[int, int, int]) -> np.ndarray:
+    """A state with a few true entries anywhere."""
+    state = np.zeros(shape, dtype=bool)
+    for a, r, c in draw(st.lists(st.tuples(*(st.integers(0, n - 1) for n in shape)), max_size=40)):
+        state[a, r, c] = True
+    return state
+
+
+@SETTINGS
+@given(wide_problems(), st.sampled_from([Firings, EffectiveFirings]), st.data())
+def test_firings_carried_across_blocks_equal_a_fresh_evaluation(case, kind, data):
+    """The per-block counts that let the update skip a gate follow the state: carried
+    firings equal fresh ones wherever on a wide screen the entries change."""
+    program, state = case
+    network = compile_program(program)
+    tracker = FiringsTracker(network, kind)
+    tracker.at(state)
+    for _ in range(3):
+        state = state.copy()
+        state[sparse_state(data.draw, state.shape)] ^= True  # a few entries flip
+        carried, fresh = tracker.at(state), kind(network, state)
+        assert np.array_equal(carried.keys, fresh.keys)
+        assert np.array_equal(carried.lits, fresh.lits)
+        assert np.array_equal(carried.block_count, fresh.block_count)
+
+
 @SETTINGS
 @given(problems())
 def test_effective_firings_are_the_firings_less_deactivations_of_false_entries(case):
