@@ -167,6 +167,8 @@ def update_firings(
     flat,
     keys,
     lits,
+    true_count,
+    block_count,
     scratch,
     n_attr,
     cells,
@@ -189,17 +191,15 @@ def update_firings(
     lit_drow,
     lit_dcol,
     beyond,
-    true_count,
-    block_count,
 ):
     """The sorted keys and literal rows after the ``changed`` entries took their values in
     ``flat``: firings with a literal on an entry that turned false are dropped; groundings
     with a literal on one that turned true (found through the attribute's literal
     occurrences, a gate at a time: ``Firings._index_occurrences``) whose whole body now
-    holds are merged in. ``scratch`` (all false, as long
-    as ``flat``) is left as it was found. ``true_count`` (per attribute, its true entries
-    before the change) and ``block_count`` (:func:`block_counts`) come back updated, as new
-    arrays."""
+    holds are merged in. ``true_count`` (per attribute, its true entries before the change)
+    and ``block_count`` (:func:`block_counts`) come back updated, as new arrays. The
+    arguments from ``scratch`` on are the tables of :class:`solver.unroll.Firings`, the same
+    at every update; ``scratch`` (all false, as long as ``flat``) is left as it was found."""
     true_count = true_count.copy()
     block_count = block_count.copy()
     blocks_wide = _blocks_across(width)

@@ -138,26 +138,27 @@ class Imagination:
         # per step t, the firings of the state after t steps, computed when first needed
         self._firings = [firings if firings is not None else EffectiveFirings(network, state)]
         self._mismatched = network.derived_mismatches(self.flat, self.cells)
-        _, self._flags, _, self._cell_mark, _ = StepScratch.for_thread(
-            self.flat.size - 2, self.cells
-        ).arrays
-        self._derived = derived_arrays(network)
+        self._no_mismatch = self._mismatched[:0]
+        _, flags, _, cell_mark, _ = StepScratch.for_thread(self.flat.size - 2, self.cells).arrays
+        # what every step passes the kernel after the state, gathered once
+        self._step_tables = (
+            network.action, network.head_kind, network.head_index, len(network.rewards),
+            *derived_arrays(network), flags, cell_mark, self.cells,
+        )  # fmt: skip
 
     def step(self, action: int | str) -> np.ndarray:
         """Play ``action`` after the path: the step's rewards (``flat`` moves on in place)."""
-        net, t = self.network, len(self.path)
+        t = len(self.path)
         if len(self._firings) == t:  # the last step's firings, needed now
             firings = self._firings[-1].copy()
             firings.update(self.changes[-1], self.flat)
             self._firings.append(firings)
-        action_id = net.action_id(action)
+        action_id = self.network.action_id(action)
         # the first step sets every derived cell right, later ones where a member changed
-        mismatched = self._mismatched if t == 0 else self._mismatched[:0]
+        mismatched = self._mismatched if t == 0 else self._no_mismatch
         changed, reward = rollout_step(
-            self._firings[t].keys, action_id, net.action, net.head_kind, net.head_index,
-            len(net.rewards), self.flat, *self._derived, mismatched, self._flags,
-            self._cell_mark, self.cells,
-        )  # fmt: skip
+            self._firings[t].keys, action_id, mismatched, self.flat, *self._step_tables
+        )
         self.path.append(action_id)
         self.changes.append(changed)
         self.rewards.append(reward)

@@ -354,12 +354,13 @@ def advance(
 
 @njit(cache=True, nogil=True)
 def rollout_step(
-    keys, action, allowed, kind, head, n_rewards, flat, d_attr, d_negated, d_ptr, d_members,
-    d_mask, mismatched, flags, cell_mark, cells,
+    keys, action, mismatched, flat, allowed, kind, head, n_rewards, d_attr, d_negated, d_ptr,
+    d_members, d_mask, flags, cell_mark, cells,
 ):  # fmt: skip
     """The firings ``keys`` of the state ``flat`` under ``action`` applied to it in place, as
     ``Network.predict`` does: the entries that changed (sorted; derived ones included) and
-    the rewards given. An activation wins over a deactivation of the same entry."""
+    the rewards given. An activation wins over a deactivation of the same entry. The
+    arguments from ``allowed`` on are the same at every step of a rollout."""
     reward = np.zeros(n_rewards, dtype=np.bool_)
     touched = np.empty(keys.size, dtype=np.int64)
     n = 0

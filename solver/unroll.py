@@ -118,6 +118,31 @@ class Firings:
         self.keys, self.lits = keys[holds], lits[holds]
         # shared by copies, so two threads must not update copies at once; all false between updates
         self._scratch = np.zeros(self.FALSE + 1, dtype=bool)
+        # what every update passes the kernel, gathered once (a rollout updates at every step)
+        self._tables = (
+            self._scratch,
+            self.n_attr,
+            self.cells,
+            self.width,
+            self.height,
+            self.occ_ptr,
+            self.occ_schema,
+            self.occ_drow,
+            self.occ_dcol,
+            self.group_ptr,
+            self.group_attr,
+            self.group_first,
+            self.gate_drow,
+            self.gate_dcol,
+            self.gate_first,
+            self.test_attr,
+            self.test_drow,
+            self.test_dcol,
+            self.lit_attr,
+            self.lit_drow,
+            self.lit_dcol,
+            self.beyond,
+        )
 
     @staticmethod
     def _literal_tables(network: Network) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -195,30 +220,9 @@ class Firings:
             flat,
             self.keys,
             self.lits,
-            self._scratch,
-            self.n_attr,
-            self.cells,
-            self.width,
-            self.height,
-            self.occ_ptr,
-            self.occ_schema,
-            self.occ_drow,
-            self.occ_dcol,
-            self.group_ptr,
-            self.group_attr,
-            self.group_first,
-            self.gate_drow,
-            self.gate_dcol,
-            self.gate_first,
-            self.test_attr,
-            self.test_drow,
-            self.test_dcol,
-            self.lit_attr,
-            self.lit_drow,
-            self.lit_dcol,
-            self.beyond,
             self.true_count,
             self.block_count,
+            *self._tables,
         )
 
 
