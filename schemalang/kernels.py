@@ -58,37 +58,6 @@ def _touched(changed, flat, value, cells, width, height, occ_ptr, occ_schema, oc
     return schemas[:n], rows[:n], cols[:n]
 
 
-BLOCK_SHIFT = 3  # a block is 8 x 8 cells
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _blocks_across(cells):
-    """How many blocks cover a row (or column) of ``cells`` cells."""
-    return (cells + (1 << BLOCK_SHIFT) - 1) >> BLOCK_SHIFT
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _block(row, col, blocks_wide):
-    """The index of the block holding the cell at (row, col)."""
-    return (row >> BLOCK_SHIFT) * blocks_wide + (col >> BLOCK_SHIFT)
-
-
-@njit(cache=True, nogil=True)
-def block_counts(flat, n_attr, cells, width, height):
-    """Per attribute and 8 x 8 block of cells, its true entries there (uint8; a block has 64
-    cells): a gate is read only where its block holds a true entry. A ball step's gates were
-    some 1,500 reads scattered over a 1.7 MB state, 2% of them true; the counts of a Standard
-    state are 28 KB, and 4% of those gates pass them."""
-    blocks_wide = _blocks_across(width)
-    blocks_high = _blocks_across(height)
-    out = np.zeros((n_attr, blocks_high * blocks_wide), dtype=np.uint8)
-    for e in range(n_attr * cells):
-        if flat[e]:
-            a, cell = e // cells, e % cells
-            out[a, _block(cell // width, cell % width, blocks_wide)] += 1
-    return out
-
-
 @njit(cache=True, nogil=True)
 def _staying(
     changed,
@@ -168,7 +137,6 @@ def update_firings(
     keys,
     lits,
     true_count,
-    block_count,
     scratch,
     n_attr,
     cells,
@@ -197,17 +165,12 @@ def update_firings(
     with a literal on one that turned true (found through the attribute's literal
     occurrences, a gate at a time: ``Firings._index_occurrences``) whose whole body now
     holds are merged in. ``true_count`` (per attribute, its true entries before the change)
-    and ``block_count`` (:func:`block_counts`) come back updated, as new arrays. The
-    arguments from ``scratch`` on are the tables of :class:`solver.unroll.Firings`, the same
-    at every update; ``scratch`` (all false, as long as ``flat``) is left as it was found."""
+    comes back updated, as a new array. The arguments from ``scratch`` on are the tables of
+    :class:`solver.unroll.Firings`, the same at every update; ``scratch`` (all false, as
+    long as ``flat``) is left as it was found."""
     true_count = true_count.copy()
-    block_count = block_count.copy()
-    blocks_wide = _blocks_across(width)
     for e in changed:
-        step = 1 if flat[e] else -1
-        a, cell = e // cells, e % cells
-        true_count[a] += step
-        block_count[a, _block(cell // width, cell % width, blocks_wide)] += step
+        true_count[e // cells] += 1 if flat[e] else -1
     # the firings that stay: none of their literals turned false
     stays = _staying(
         changed,
@@ -248,9 +211,8 @@ def update_firings(
                 continue
             for g in range(group_first[k], group_first[k + 1]):
                 r, c = row0 + gate_drow[g], col0 + gate_dcol[g]
-                on_screen = 0 <= r < height and 0 <= c < width
-                if on_screen and block_count[gate_b, _block(r, c, blocks_wide)] == 0:
-                    continue  # nothing true near: no need to read the state
+                if nowhere and 0 <= r < height and 0 <= c < width:
+                    continue  # nowhere true: no need to read the state
                 if not flat[_literal_entry(gate_b, r, c, n_attr, cells, width, height, beyond)]:
                     continue  # the gate's occurrences all need that entry
                 for o in range(gate_first[g], gate_first[g + 1]):
@@ -304,7 +266,7 @@ def update_firings(
                 )
             n += 1
             j += 1
-    return out_keys[:n], out_lits[:n], true_count, block_count
+    return out_keys[:n], out_lits[:n], true_count
 
 
 @njit(cache=True, nogil=True)

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from schemalang.solver.step_kernel import advance
 
-from schemalang.kernels import block_counts, update_firings
+from schemalang.kernels import update_firings
 from schemalang.network import DEACTIVATE, REWARD, Network
 
 
@@ -112,9 +112,7 @@ class Firings:
         fired = network.fire_schemas(state, np.arange(len(network.schemas)))
         keys = np.sort(fired.schema * self.cells + fired.row * width + fired.col)
         lits = self.literals(keys)
-        flat = extended_flat(state)
-        self.block_count = block_counts(flat, n_attr, self.cells, width, height)
-        holds = flat[lits].all(axis=1)  # the tables' own literals, if any
+        holds = extended_flat(state)[lits].all(axis=1)  # the tables' own literals, if any
         self.keys, self.lits = keys[holds], lits[holds]
         # shared by copies, so two threads must not update copies at once; all false between updates
         self._scratch = np.zeros(self.FALSE + 1, dtype=bool)
@@ -215,13 +213,12 @@ class Firings:
         turned true may start (it cannot have fired before)."""
         if not changed.size:
             return
-        self.keys, self.lits, self.true_count, self.block_count = update_firings(
+        self.keys, self.lits, self.true_count = update_firings(
             changed.astype(np.int64, copy=False),
             flat,
             self.keys,
             self.lits,
             self.true_count,
-            self.block_count,
             *self._tables,
         )
 

@@ -10,7 +10,6 @@ from schemalang.solver.windows import UNSEEN_TYPE, WindowMatrix
 from schemalang.kernels import (
     BLOCK_BITS,
     any_member,
-    block_counts,
     cells_near,
     clause_groups,
     count_cell_types,
@@ -22,20 +21,6 @@ from schemalang.kernels import (
     number_solver_ids,
     radix_sorted,
 )
-
-
-@settings(max_examples=60, deadline=None)
-@given(st.integers(0, 2**32 - 1), st.integers(1, 4), st.integers(1, 30), st.integers(1, 30))
-def test_block_counts_are_each_attributes_true_entries_per_8_by_8_block(seed, n_attr, h, w):
-    rng = np.random.default_rng(seed)
-    state = rng.random((n_attr, h, w)) < 0.3
-    flat = np.concatenate((state.reshape(-1), [True, False]))  # with the constant slots
-    high, wide = -(-h // 8), -(-w // 8)
-    padded = np.zeros((n_attr, 8 * high, 8 * wide), dtype=int)
-    padded[:, :h, :w] = state
-    expected = padded.reshape(n_attr, high, 8, wide, 8).sum(axis=(2, 4)).reshape(n_attr, -1)
-    got = block_counts(flat, n_attr, h * w, w, h)
-    assert got.dtype == np.uint8 and np.array_equal(got, expected)
 
 
 @settings(max_examples=60, deadline=None)

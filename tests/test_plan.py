@@ -319,9 +319,8 @@ def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind
 
 @st.composite
 def wide_problems(draw):
-    """A random program with literals up to 9 cells apart and a sparse state on a screen of
-    several blocks (``kernels.block_counts``: 8 x 8 cells), where the tiny screens of
-    :func:`problems` fit in one."""
+    """A random program with literals up to 9 cells apart and a sparse state on a screen up
+    to 20 x 20 cells, where :func:`problems` has tiny screens and dense states."""
     offsets = st.integers(-9, 9)
     lines = []
     for k in range(draw(st.integers(1, 6))):
@@ -347,9 +346,9 @@ def sparse_state(draw, shape: tuple[int, int, int]) -> np.ndarray:
 
 @SETTINGS
 @given(wide_problems(), st.sampled_from([Firings, EffectiveFirings]), st.data())
-def test_firings_carried_across_blocks_equal_a_fresh_evaluation(case, kind, data):
-    """The per-block counts that let the update skip a gate follow the state: carried
-    firings equal fresh ones wherever on a wide screen the entries change."""
+def test_firings_carried_across_a_wide_screen_equal_a_fresh_evaluation(case, kind, data):
+    """Carried firings equal fresh ones wherever on a wide screen a few entries change, with
+    gates and literals far from the entry that changed."""
     program, state = case
     network = compile_program(program)
     tracker = FiringsTracker(network, kind)
@@ -360,7 +359,6 @@ def test_firings_carried_across_blocks_equal_a_fresh_evaluation(case, kind, data
         carried, fresh = tracker.at(state), kind(network, state)
         assert np.array_equal(carried.keys, fresh.keys)
         assert np.array_equal(carried.lits, fresh.lits)
-        assert np.array_equal(carried.block_count, fresh.block_count)
 
 
 @SETTINGS
