@@ -8,8 +8,10 @@ being measured, so runs of two versions one after the other compare the hours as
 code. Here each game is `schemalang play MODEL VARIANT --seed S --max-frames F --json`, run by
 this checkout's Python and by ``--baseline-python`` (another checkout's environment) at the
 same time, one per core; the figure is the ratio of their game times (`wall_time`, start-up
-left out), per game and in all. Both must play the same game — score, frames and decisions —
-or the pair is reported as a mismatch: a speed-up is only a speed-up of the same decisions.
+left out), per game and in all, with a 95% interval for the per-game ratio (the same code
+against itself varies that much: see ``spread``). Both must play the same game — score,
+frames and decisions — or the pair is reported as a mismatch: a speed-up is only a speed-up
+of the same decisions.
 Each game is first played for 30 frames by both, untimed, so that numba's caches are warm.
 """
 
@@ -17,7 +19,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -115,6 +119,7 @@ def main() -> None:
     print("| round | game | this (s) | baseline (s) | ratio | same game |")
     print("|---|---|---|---|---|---|")
     total_this = total_base = 0.0
+    ratios = []
     for round_ in range(1, args.rounds + 1):
         for game in games:
             this_run = start(sys.executable, model, game)
@@ -123,6 +128,7 @@ def main() -> None:
             same = all(this[k] == base[k] for k in ("score", "frames", "decisions"))
             total_this += this["wall_time"]
             total_base += base["wall_time"]
+            ratios.append(this["wall_time"] / base["wall_time"])
             label = f"{game.variant} {game.seed} ({game.frames} frames)"
             print(
                 f"| {round_} | {label} | {this['wall_time']:.2f} | {base['wall_time']:.2f} "
@@ -131,6 +137,23 @@ def main() -> None:
     print(
         f"\nin all: {total_this:.1f} s against {total_base:.1f} s, "
         f"ratio {total_this / total_base:.3f}"
+    )
+    print(spread(ratios))
+
+
+def spread(ratios: list[float]) -> str:
+    """The per-game ratios' geometric mean and a 95% interval for it (from the spread of
+    their logarithms, a normal approximation): this checkout against itself gave 1.046 in
+    all over 12 games, single games from 0.82 to 1.52, so a change of a few percent needs
+    many rounds to be told from the machine's noise."""
+    logs = [math.log(r) for r in ratios]
+    mean = statistics.fmean(logs)
+    if len(logs) < 2:
+        return f"per game: geometric mean {math.exp(mean):.3f} (one game: no interval)"
+    half = 1.96 * statistics.stdev(logs) / math.sqrt(len(logs))
+    return (
+        f"per game: geometric mean {math.exp(mean):.3f}, 95% interval "
+        f"{math.exp(mean - half):.3f}-{math.exp(mean + half):.3f} over {len(logs)} games"
     )
 
 
