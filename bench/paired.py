@@ -2,6 +2,11 @@
 
     python bench/paired.py --baseline-python OTHER/.venv/bin/python --model MODEL.schema
                            [--games juggling:1000:400,random-target:1000:600,...] [--rounds 2]
+    python bench/paired.py --baseline-play-args="--horizon 36" --model MODEL.schema
+
+The second form compares two settings of this checkout: ``--play-args`` and
+``--baseline-play-args`` are added to each side's `schemalang play` (the baseline's Python is
+then this one). Games that differ are reported as such; their times are still compared.
 
 This 2-core machine's speed changes by 10-40 % from hour to hour, more than most speed-ups
 being measured, so runs of two versions one after the other compare the hours as much as the
@@ -21,6 +26,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import statistics
 import subprocess
 import sys
@@ -63,13 +69,22 @@ def positive(text: str) -> int:
 NEUTRAL = tempfile.mkdtemp(prefix="paired-")
 
 
-def start(python: str, model: str, game: GameSpec) -> subprocess.Popen:
-    command = [python, "-m", "schemalang", "play", model, game.variant, "--seed", str(game.seed)]
-    command += ["--max-frames", str(game.frames), "--json"]
+@dataclass(frozen=True)
+class Side:
+    """One side of the comparison: a Python (its checkout) and settings of `schemalang play`."""
+
+    python: str
+    play_args: tuple[str, ...] = ()
+
+
+def start(side: Side, model: str, game: GameSpec) -> subprocess.Popen:
+    command = [side.python, "-m", "schemalang", "play", model, game.variant]
+    command += ["--seed", str(game.seed), "--max-frames", str(game.frames), "--json"]
+    command += side.play_args
     try:
         return subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=NEUTRAL)
     except OSError as error:
-        sys.exit(f"cannot run {python}: {error.strerror}")
+        sys.exit(f"cannot run {side.python}: {error.strerror}")
 
 
 def package_of(python: str) -> str:
@@ -93,7 +108,15 @@ def episode_of(process: subprocess.Popen) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline-python", required=True, help="the other checkout's python")
+    parser.add_argument(
+        "--baseline-python", default=sys.executable, help="the other checkout's python (this one)"
+    )
+    parser.add_argument(
+        "--play-args", type=shlex.split, default=[], help="added to this side's play command"
+    )
+    parser.add_argument(
+        "--baseline-play-args", type=shlex.split, default=[], help="added to the baseline's"
+    )
     parser.add_argument("--model", required=True)
     parser.add_argument(
         "--games", type=game_list, default=DEFAULT_GAMES, help="VARIANT:SEED:FRAMES,..."
@@ -104,16 +127,19 @@ def main() -> None:
     if not os.path.isfile(model):
         sys.exit(f"{args.model}: no such model file")
     this_package, base_package = package_of(sys.executable), package_of(args.baseline_python)
-    if this_package == base_package:
-        sys.exit(f"both Pythons import the same schemalang ({this_package}): nothing to compare")
-    print(f"this: {this_package}\nbaseline: {base_package}\n")
+    this = Side(sys.executable, tuple(args.play_args))
+    baseline = Side(args.baseline_python, tuple(args.baseline_play_args))
+    if this_package == base_package and this.play_args == baseline.play_args:
+        sys.exit(
+            f"both sides play the same schemalang ({this_package}) with the same settings: "
+            "nothing to compare (give --baseline-python or --baseline-play-args)"
+        )
+    print(f"this: {this_package} {shlex.join(this.play_args)}")
+    print(f"baseline: {base_package} {shlex.join(baseline.play_args)}\n")
     games = args.games
     for game in games:  # warm the compiled kernels' caches of both checkouts
         warm = GameSpec(game.variant, game.seed, 30)
-        runs = [
-            start(sys.executable, model, warm),
-            start(args.baseline_python, model, warm),
-        ]
+        runs = [start(this, model, warm), start(baseline, model, warm)]
         for run in runs:
             episode_of(run)
     print("| round | game | this (s) | baseline (s) | ratio | same game |")
@@ -122,17 +148,16 @@ def main() -> None:
     ratios = []
     for round_ in range(1, args.rounds + 1):
         for game in games:
-            this_run = start(sys.executable, model, game)
-            base_run = start(args.baseline_python, model, game)
-            this, base = episode_of(this_run), episode_of(base_run)
-            same = all(this[k] == base[k] for k in ("score", "frames", "decisions"))
-            total_this += this["wall_time"]
+            this_run, base_run = start(this, model, game), start(baseline, model, game)
+            mine, base = episode_of(this_run), episode_of(base_run)
+            same = all(mine[k] == base[k] for k in ("score", "frames", "decisions"))
+            total_this += mine["wall_time"]
             total_base += base["wall_time"]
-            ratios.append(this["wall_time"] / base["wall_time"])
+            ratios.append(mine["wall_time"] / base["wall_time"])
             label = f"{game.variant} {game.seed} ({game.frames} frames)"
             print(
-                f"| {round_} | {label} | {this['wall_time']:.2f} | {base['wall_time']:.2f} "
-                f"| {this['wall_time'] / base['wall_time']:.3f} | {'yes' if same else 'NO'} |"
+                f"| {round_} | {label} | {mine['wall_time']:.2f} | {base['wall_time']:.2f} "
+                f"| {mine['wall_time'] / base['wall_time']:.3f} | {'yes' if same else 'NO'} |"
             )
     print(
         f"\nin all: {total_this:.1f} s against {total_base:.1f} s, "
