@@ -37,17 +37,22 @@ KEYS = ["a", "b", "wall"]
 ACTIONS = ["noop", "left", "right"]
 
 
+def drawn_body(draw, offsets: st.SearchStrategy[int]) -> str:
+    """A schema body of one to three literals on the attributes, at ``offsets``."""
+    body = {
+        (draw(st.sampled_from(KEYS)), draw(offsets), draw(offsets))
+        for _ in range(draw(st.integers(1, 3)))
+    }
+    return " & ".join(f"{n}@({dx},{dy})" for n, dx, dy in sorted(body))
+
+
 @st.composite
 def problems(draw, derived: bool | None = None):
     """A random program, state and horizon; ``derived`` True: wall is a derived attribute and
     a reward reads it (None: either)."""
     lines = []
     for k in range(draw(st.integers(1, 9))):
-        body = {
-            (draw(st.sampled_from(KEYS)), draw(st.integers(-1, 1)), draw(st.integers(-1, 1)))
-            for _ in range(draw(st.integers(1, 3)))
-        }
-        text = " & ".join(f"{n}@({dx},{dy})" for n, dx, dy in sorted(body))
+        text = drawn_body(draw, st.integers(-1, 1))
         if draw(st.integers(0, 2)):
             text += " & " + draw(st.sampled_from(ACTIONS))
         head = draw(
@@ -321,14 +326,9 @@ def test_firings_carried_from_state_to_state_equal_a_fresh_evaluation(case, kind
 def wide_problems(draw):
     """A random program with literals up to 9 cells apart and a sparse state on a screen up
     to 20 x 20 cells, where :func:`problems` has tiny screens and dense states."""
-    offsets = st.integers(-9, 9)
     lines = []
     for k in range(draw(st.integers(1, 6))):
-        body = {
-            (draw(st.sampled_from(KEYS)), draw(offsets), draw(offsets))
-            for _ in range(draw(st.integers(1, 3)))
-        }
-        text = " & ".join(f"{n}@({dx},{dy})" for n, dx, dy in sorted(body))
+        text = drawn_body(draw, st.integers(-9, 9))
         head = draw(st.sampled_from(["a", "b", "not a", "not b", "reward r"]))
         lines.append(f"schema s{k}: {text} -> {head}")
     program = parse(DECLS + draw(st.sampled_from(["", "outside wall\n"])) + "\n".join(lines))
