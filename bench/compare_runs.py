@@ -17,9 +17,10 @@ import argparse
 import json
 import math
 import statistics
-import sys
 from collections import defaultdict
 from pathlib import Path
+
+from script_errors import fail
 
 from schemalang.agent.game_journal import GameJournal
 
@@ -38,12 +39,6 @@ def games_of(folder: Path, player: str) -> dict[tuple[str, int], Outcome]:
         if game.get("player") == player and isinstance(game.get("seed"), int):
             games[(str(game.get("variant")), game["seed"])] = outcome
     return games
-
-
-def fail(message: str) -> None:
-    """A user's mistake: the message on stderr and exit status 3, as the CLI does."""
-    print(f"compare_runs: {message}", file=sys.stderr)
-    raise SystemExit(3)
 
 
 def sum_difference_error(a: list[float], b: list[float]) -> float:

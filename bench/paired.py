@@ -33,6 +33,8 @@ import sys
 import tempfile
 from dataclasses import dataclass
 
+from script_errors import fail
+
 DEFAULT_GAMES = "juggling:1000:400,random-target:1000:600,middle-wall:2000:800,standard:3:800"
 
 
@@ -84,7 +86,7 @@ def start(side: Side, model: str, game: GameSpec) -> subprocess.Popen:
     try:
         return subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=NEUTRAL)
     except OSError as error:
-        sys.exit(f"cannot run {side.python}: {error.strerror}")
+        fail(f"cannot run {side.python}: {error.strerror}")
 
 
 def package_of(python: str) -> str:
@@ -93,16 +95,16 @@ def package_of(python: str) -> str:
     try:
         found = subprocess.run(command, capture_output=True, text=True, cwd=NEUTRAL)
     except OSError as error:
-        sys.exit(f"cannot run {python}: {error.strerror}")
+        fail(f"cannot run {python}: {error.strerror}")
     if found.returncode:
-        sys.exit(f"{python} cannot import schemalang: {found.stderr.strip()}")
+        fail(f"{python} cannot import schemalang: {found.stderr.strip()}")
     return found.stdout.strip()
 
 
 def episode_of(process: subprocess.Popen) -> dict:
     out, _ = process.communicate()
     if process.returncode:
-        sys.exit(f"a game failed (exit {process.returncode}): {' '.join(process.args)}")
+        fail(f"a game failed (exit {process.returncode}): {' '.join(process.args)}")
     return json.loads(out)["episodes"][0]
 
 
@@ -125,12 +127,12 @@ def main() -> None:
     args = parser.parse_args()
     model = os.path.abspath(args.model)
     if not os.path.isfile(model):
-        sys.exit(f"{args.model}: no such model file")
+        fail(f"{args.model}: no such model file")
     this_package, base_package = package_of(sys.executable), package_of(args.baseline_python)
     this = Side(sys.executable, tuple(args.play_args))
     baseline = Side(args.baseline_python, tuple(args.baseline_play_args))
     if this_package == base_package and this.play_args == baseline.play_args:
-        sys.exit(
+        fail(
             f"both sides play the same schemalang ({this_package}) with the same settings: "
             "nothing to compare (give --baseline-python or --baseline-play-args)"
         )
